@@ -56,8 +56,8 @@ def wrench_checks(c: FrameContact, wrench: np.ndarray, mu: float, what: str = "f
                                 value, pyramid, pyramid - value))
     if c.support is not None:
         L_a, L_b, l_a, l_b = c.support
-        if c.sphere_radius:  # moment about the sphere's lowest point: m + (r n) x f, n = z
-            wrench = wrench + c.sphere_radius * np.array([0.0, 0.0, 0.0, -wrench[1], wrench[0], 0.0])
+        if c.sole_depth:  # moment about the point of the sole below the frame: m + (d n) x f, n = z
+            wrench = wrench + c.sole_depth * np.array([0.0, 0.0, 0.0, -wrench[1], wrench[0], 0.0])
         for name, row, low, high in (("m_x", 3, -l_b, l_a), ("m_y", 4, -L_a, L_b)):
             if row in c.rows:
                 m = float(wrench[row])

@@ -45,9 +45,11 @@ class FrameContact:
         local_axes: rows in the frame's own axes (flat, edge) rather than the ground's (point).
         support: (L_a, L_b, l_a, l_b) of tutorial Fig. 3, m: extent of the sole in front of, behind,
             left and right of the frame, for the ZMP conditions (eq. 26, 34); None for a point.
-        sphere_radius: for a spherical foot held flat by rolling friction, its radius, m: the frame
-            is the sphere's centre, the rows and the wrench are in the ground's axes, and the ZMP
-            conditions bound the moment about the sphere's lowest point. 0 for a sole.
+        sole_depth: for a foot held flat whose frame is above its contact surface (the centre of
+            a spherical foot held by rolling friction, the ankle inside a box foot), the distance down
+            to that surface, m: the rows and the wrench are in the ground's axes, and the ZMP
+            conditions bound the moment about the point that distance below the frame. 0: the
+            frame is on the sole.
     """
 
     label: str
@@ -56,7 +58,7 @@ class FrameContact:
     rows: tuple[int, ...]
     local_axes: bool
     support: tuple[float, float, float, float] | None = None
-    sphere_radius: float = 0.0
+    sole_depth: float = 0.0
     row_index: np.ndarray = field(init=False, compare=False, repr=False)  # `rows` as an index array
 
     def __post_init__(self):
@@ -77,13 +79,13 @@ Constraint = FrameContact | JointLock
 
 
 def contact(robot: Robot, leg: str, kind: str = POINT, site: str | None = None,
-            support: tuple[float, float, float, float] | None = None, sphere_radius: float = 0.0) -> FrameContact:
+            support: tuple[float, float, float, float] | None = None, sole_depth: float = 0.0) -> FrameContact:
     """The contact of a leg's foot: its foot site for a point foot, or `site` (sole, heel, toe)."""
     frame = robot.legs[leg].frame_id if site is None else robot.frame_id(site, f"contact site of {leg}")
     rows = (_PLANAR_ROWS if robot.planar else _ROWS)[kind]
     return FrameContact(label=f"{leg} {kind}", kind=kind, frame_id=frame, rows=rows,
-                        local_axes=kind != POINT and not sphere_radius, support=support,
-                        sphere_radius=sphere_radius)
+                        local_axes=kind != POINT and not sole_depth, support=support,
+                        sole_depth=sole_depth)
 
 
 def point_foot(robot: Robot, leg: str) -> FrameContact:

@@ -44,9 +44,10 @@ _CONTACT_SCHEMA = {
     "kind": Field(str, default="point", choices=("point", "flat", "edge"), doc="contact type"),
     "site": Field(str, default="", doc="contact site for flat and edge contacts (default: the foot site)"),
     "support": Field(list, default=[], doc="(L_a, L_b, l_a, l_b) sole extent in m for the ZMP conditions"),
-    "sphere_radius": Field(float, default=0.0, minimum=0.0,
-                           doc="a flat contact of a spherical foot held by rolling friction: its radius in m "
-                               "(ground axes, moments about its lowest point); 0 for a sole"),
+    "sole_depth": Field(float, default=0.0, minimum=0.0,
+                        doc="a flat contact whose site is above the contact surface (a spherical foot's "
+                            "centre, an ankle in a box foot): the depth of that surface below it in m "
+                            "(ground axes, moments about the point below the site); 0: the site is on the sole"),
 }
 _LOCK_SCHEMA = {
     "joint": Field(str, doc="joint held at rest"),
@@ -130,7 +131,7 @@ def build_domains(robot: Robot) -> dict[str, Domain]:
             support = tuple(c["support"]) if c["support"] else None
             if support is not None and len(support) != 4:
                 raise ModelError(f"{source}: key '{key}.contacts[{j}].support': expected (L_a, L_b, l_a, l_b)")
-            out.append(contact(robot, c["leg"], c["kind"], c["site"] or None, support, c["sphere_radius"]))
+            out.append(contact(robot, c["leg"], c["kind"], c["site"] or None, support, c["sole_depth"]))
         for j, raw in enumerate(entries_locks):
             lock = _validated(raw, _LOCK_SCHEMA, source, f"{key}.locks[{j}].")
             out.append(joint_lock(robot, lock["joint"], lock["pushes"]))

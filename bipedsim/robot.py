@@ -35,10 +35,15 @@ _WXYZ_TO_XYZW = np.array([3, 0, 1, 2])  # where MuJoCo's w, x, y, z go in Pinocc
 LEGS = ("left", "right")
 """Leg labels. Controllers and the hybrid model work in the relabeled frame where 'left' is the stance leg."""
 
+# Each foot's contact sensor: the number of its contacts and the net force it exerts on the floor, in
+# world axes, summed over all of them (a sphere makes one contact, a box sole up to four).
+CONTACT_SENSOR_LAYOUT = "num='1' reduce='netforce' data='found force'"
+_REDUCE_NETFORCE = 3  # sensor_intprm[1] of a contact sensor with reduce='netforce'
+
 _LEG_SCHEMA = {
     "foot_site": Field(str, doc="site at the foot contact point (a Pinocchio frame too)"),
     "foot_geom": Field(str, doc="collision geom of the foot"),
-    "contact_sensor": Field(str, doc="MuJoCo contact sensor of the foot, data='found force', num=1"),
+    "contact_sensor": Field(str, doc="MuJoCo contact sensor of the foot: " + CONTACT_SENSOR_LAYOUT),
     "ankle_joints": Field(list, item=str, default=[],
                           doc="two joints that tilt the foot: section states set them so the foot is level"),
 }
@@ -89,7 +94,7 @@ class MujocoIndices:
 
     foot_site: dict[str, int]
     foot_geom: dict[str, int]
-    contact_sensor_adr: dict[str, int]  # first of [found, f_normal, f_tangent1, f_tangent2] in sensordata
+    contact_sensor_adr: dict[str, int]  # first of [contacts, f_x, f_y, f_z] in sensordata (CONTACT_SENSOR_LAYOUT)
     hip_site: int
     torso_site: int | None
 
@@ -201,9 +206,10 @@ class Robot:
             site[label] = self._mj_id(mujoco.mjtObj.mjOBJ_SITE, names["foot_site"], key + ".foot_site", model)
             geom[label] = self._mj_id(mujoco.mjtObj.mjOBJ_GEOM, names["foot_geom"], key + ".foot_geom", model)
             sensor = self._mj_id(mujoco.mjtObj.mjOBJ_SENSOR, names["contact_sensor"], key + ".contact_sensor", model)
-            if model.sensor_type[sensor] != int(mujoco.mjtSensor.mjSENS_CONTACT) or model.sensor_dim[sensor] not in (4, 7):
+            if model.sensor_type[sensor] != int(mujoco.mjtSensor.mjSENS_CONTACT) or model.sensor_dim[sensor] != 4 \
+                    or model.sensor_intprm[sensor][1] != _REDUCE_NETFORCE:
                 raise ModelError(f"{self._source}: key '{key}.contact_sensor': expected a contact sensor with "
-                                 "num='1' and data='found force' (4 values) or 'found force torque' (7)")
+                                 f"{CONTACT_SENSOR_LAYOUT}")
             sensor_adr[label] = int(model.sensor_adr[sensor])
         hip = self._mj_id(mujoco.mjtObj.mjOBJ_SITE, self.description["hip_site"], "hip_site", model)
         torso_name = self.description["torso_site"]

@@ -127,8 +127,9 @@ class StepRecord:
 class Trajectory:
     """States sampled during a run for recording: time, qpos, ctrl, body poses, foot normal forces."""
 
-    def __init__(self, normal_force_adr: list[int]):
-        self._normal_force_adr = np.array(normal_force_adr)
+    def __init__(self, force_adr: list[int], normal: np.ndarray):
+        self._force_index = np.array([[adr + 1, adr + 2, adr + 3] for adr in force_adr])  # per leg: f_x, f_y, f_z
+        self._normal = normal
         self.samples: dict[str, list] = {k: [] for k in ("time", "qpos", "ctrl", "xpos", "xquat", "normal_force")}
 
     def add(self, t: float, qpos: np.ndarray, d: mujoco.MjData) -> None:
@@ -139,7 +140,7 @@ class Trajectory:
         s["ctrl"].append(d.ctrl.copy())
         s["xpos"].append(d.xpos[1:].copy())
         s["xquat"].append(d.xquat[1:].copy())
-        s["normal_force"].append(d.sensordata[self._normal_force_adr])
+        s["normal_force"].append(-(d.sensordata[self._force_index] @ self._normal))  # the floor pushes up
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.array(v) for k, v in self.samples.items()}
@@ -300,7 +301,7 @@ class Simulation:
         sensor, site = self.ids.contact_sensor_adr, self.ids.foot_site
         hip_site, substeps_after_tick = self.ids.hip_site, self.substeps - 1
         mirror_u = robot.mirror.u
-        self._trajectory = Trajectory([sensor[leg] + 1 for leg in LEGS])
+        self._trajectory = Trajectory([sensor[leg] for leg in LEGS], normal)
         for leg in LEGS:
             self._enable_contact(leg, True)
 
@@ -372,11 +373,12 @@ class Simulation:
                 step.double_support = t - step.start_time
             if role != "lifting":  # single support
                 adr = sensor[stance]
-                f_normal = sensordata[adr + 1]
+                floor_force = -sensordata[adr + 1:adr + 4]  # on the foot, world axes
+                f_normal = floor_force @ normal
                 if f_normal < step.min_normal_force:
                     step.min_normal_force = f_normal
                 if f_normal > 0:
-                    ratio = math.hypot(sensordata[adr + 2], sensordata[adr + 3]) / f_normal
+                    ratio = np.linalg.norm(floor_force - f_normal * normal) / f_normal
                     if ratio > step.max_friction_ratio:
                         step.max_friction_ratio = ratio
                 if step.settle_speed is not None and self._normal_speed(site[stance]) < step.settle_speed:

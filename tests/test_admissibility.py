@@ -28,7 +28,7 @@ def test_a_spherical_foot_bounds_the_moment_about_its_lowest_point():
     """A 1 cm sphere held flat: forward force 30 N at its centre adds 0.3 N m of pitch moment about the
     ground point, so a centre moment of 4.8 N m (limit 0.05 x 100 N) fails there."""
     sphere = FrameContact(label="left flat", kind="flat", frame_id=0, rows=(0, 1, 2, 3, 4, 5), local_axes=False,
-                          support=(0.15, 0.05, 0.04, 0.03), sphere_radius=0.01)
+                          support=(0.15, 0.05, 0.04, 0.03), sole_depth=0.01)
     wrench = np.array([30.0, 0.0, 100.0, 0.0, 4.8, 0.0])
     assert margins(wrench_checks(SOLE, wrench, mu=0.7))["left flat: m_y < 0.05 normal (ZMP, eq. 26)"] == pytest.approx(0.2)
     assert margins(wrench_checks(sphere, wrench, mu=0.7))["left flat: m_y < 0.05 normal (ZMP, eq. 26)"] == pytest.approx(-0.1)

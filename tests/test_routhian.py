@@ -1,14 +1,17 @@
 """Controlled functional Routhian reduction (tutorial sec. 6, Theorem 16) on the 3D compass with hip
-width, checked on the hybrid model's continuous phase: the lean is almost cyclic, the reduction
-surface is invariant and attractive, and on it the sagittal motion is the 2D controlled-symmetry
-walker's."""
+width. On the hybrid model's continuous phase: the lean is almost cyclic, the reduction surface is
+invariant and attractive, and on it the sagittal motion is the 2D controlled-symmetry walker's. On the
+limit cycle (scenario compass3d-routhian-flat, both engines): the gait is the 2D walker's and the lean
+decays by the factor the reduced roll dynamics predict."""
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from bipedsim import runner
 from bipedsim.hybrid import HybridModel, constrained_state
 from bipedsim.robot import load_robot
+from bipedsim.scenario import load_scenario
 from bipedsim.terrain import Ground
 from controllers import CONTROLLERS
 
@@ -81,3 +84,56 @@ def test_off_the_surface_y_z_decays_at_epsilon(walker3d):
     assert abs(y0) > 0.05
     for t, (q_t, v_t) in zip(TIMES, walk):
         assert controller.surface_output(q_t, v_t) == pytest.approx(y0 * np.exp(-PARAMS["epsilon"] * t), abs=1e-8)
+
+
+@pytest.fixture(scope="module")
+def gaits():
+    """The hybrid limit cycles of compass3d-routhian-flat and of the 2D walker it reduces to."""
+    return {name: runner.analyze(load_scenario(name), "hybrid")
+            for name in ("compass3d-routhian-flat", "compass-symmetry-flat")}
+
+
+def lean_decay_prediction(analysis) -> float:
+    """exp(-alpha * integral of dt / D_phi) over the step: the lean's decay on the reduction surface,
+    phi_dot = -alpha phi / D_phi (plus the sagittal coupling, which returns each step)."""
+    model, controller = analysis.setup.hybrid(), analysis.setup.controller
+    q, v, _ = model.reset(model.section, *model.state(analysis.fixed_point.x))
+    times = np.linspace(0.0, analysis.period, 101)
+    sol = solve_ivp(model.flow, (0.0, analysis.period), np.concatenate([q, v]), method="DOP853", rtol=1e-9,
+                    atol=1e-9, t_eval=times, args=(model.first_domain,))
+    D_phi = [controller.reduced_inertia(sol.y[:model.robot.nq, k])[0][0, 0] for k in range(len(times))]
+    return float(np.exp(-controller.params["alpha"] * np.trapezoid(1.0 / np.array(D_phi), times)))
+
+
+def test_the_3d_gait_is_the_2d_gait_plus_a_decaying_lean(gaits):
+    """On the hybrid model: the sagittal part of the 3D fixed point is the 2D walker's; its eigenvalues
+    are the 2D walker's, the lean's decay over a step and the reduction surface's exp(-epsilon T)."""
+    walk3d, walk2d = gaits["compass3d-routhian-flat"], gaits["compass-symmetry-flat"]
+    x3, x2 = walk3d.fixed_point.x, walk2d.fixed_point.x
+    np.testing.assert_allclose(x3[[1, 2, 4, 5]], x2, rtol=2e-3)
+    assert abs(x3[0]) < 0.003 and walk3d.period == pytest.approx(walk2d.period, rel=1e-3)
+    assert walk3d.violations == []
+    lean, surface = lean_decay_prediction(walk3d), np.exp(-PARAMS["epsilon"] * walk3d.period)
+    expected = np.sort(np.concatenate([np.abs(walk2d.fixed_point.eigenvalues), [lean, surface]]))
+    print(f"3D eigenvalue magnitudes {np.round(np.sort(np.abs(walk3d.fixed_point.eigenvalues)), 4)}, "
+          f"2D {np.round(np.abs(walk2d.fixed_point.eigenvalues), 4)}, lean {lean:.4f}, surface {surface:.4f}")
+    np.testing.assert_allclose(np.sort(np.abs(walk3d.fixed_point.eigenvalues)), expected, atol=0.01)
+
+
+def test_mujoco_walks_the_2d_mujoco_gait_and_stands_up(gaits):
+    """In MuJoCo: from a 0.05 rad lean the 3D walker's sagittal gait is the 2D walker's MuJoCo gait
+    within 2 %, and the lean's deviation from the limit cycle shrinks by the hybrid lean factor per step."""
+    walk3d, walk2d = (runner.run(load_scenario(name), steps=40).result
+                      for name in ("compass3d-routhian-flat", "compass-symmetry-flat"))
+    assert not walk3d.fell and not walk2d.fell
+    X3 = np.array([s.pre_impact for s in walk3d.steps])
+    x2 = walk2d.steps[-1].pre_impact
+    relative = np.abs(X3[-1, [1, 2, 4, 5]] - x2) / np.abs(x2)
+    periods = [np.mean([s.period for s in walk.steps[-10:]]) for walk in (walk3d, walk2d)]
+    lean = X3[:, 0] - X3[-1, 0]
+    ratios = lean[1:4] / lean[:3]  # while the deviation is well above the limit cycle's noise
+    print(f"sagittal difference to the 2D MuJoCo gait {np.round(100 * relative, 2)} %, periods {np.round(periods, 4)}; "
+          f"lean deviations {np.round(lean[:6], 5)}, ratios {np.round(ratios, 3)}")
+    assert relative.max() < 0.02 and abs(periods[0] - periods[1]) / periods[1] < 0.02
+    assert abs(X3[-1, 0]) < 0.003
+    np.testing.assert_allclose(np.abs(ratios), lean_decay_prediction(gaits["compass3d-routhian-flat"]), atol=0.1)

@@ -38,13 +38,21 @@ def test_agrees_with_the_hybrid_fixed_point(walked):
     scenario, report = walked
     hybrid = runner.analyze(scenario, "hybrid")
     mujoco_x = report.result.steps[-1].pre_impact
-    relative = np.abs(mujoco_x - hybrid.fixed_point.x) / np.abs(hybrid.fixed_point.x)
+    relative = np.abs(mujoco_x - hybrid.fixed_point.x) / comparison_scale(hybrid.fixed_point.x)
     period = np.mean([s.period for s in report.result.steps[-scenario.window:]])
     print(f"{scenario.name}: relative difference to the hybrid fixed point "
           f"{dict(zip(report.setup.robot.section_names, np.round(100 * relative, 2)))} %, "
           f"period {period:.5f} s vs {hybrid.period:.5f} s")
     assert relative.max() < scenario.hybrid_agreement
     assert abs(period - hybrid.period) / hybrid.period < scenario.hybrid_agreement
+
+
+def comparison_scale(x: np.ndarray) -> np.ndarray:
+    """|x_i|, but at least a tenth of the largest coordinate of its kind (section angles, then their
+    rates): a coordinate near zero at the fixed point (the lean of an upright 3D walker) is compared
+    with the size of the gait, not divided by almost nothing."""
+    angles, rates = np.split(np.abs(x), 2)
+    return np.concatenate([np.maximum(angles, 0.1 * angles.max()), np.maximum(rates, 0.1 * rates.max())])
 
 
 def test_runs_are_deterministic():

@@ -75,8 +75,8 @@
   </actuator>
 
   <sensor>
-    <!-- [found, normal force, tangential force 1, tangential force 2] of each foot's contact. -->
-    <contact name="foot_left_contact" geom1="foot_left_collision" num="1" data="found force"/>
-    <contact name="foot_right_contact" geom1="foot_right_collision" num="1" data="found force"/>
+    <!-- [number of contacts, net force the foot exerts on the floor (world axes)] of each foot. -->
+    <contact name="foot_left_contact" geom1="foot_left_collision" num="1" reduce="netforce" data="found force"/>
+    <contact name="foot_right_contact" geom1="foot_right_collision" num="1" reduce="netforce" data="found force"/>
   </sensor>
 </mujoco>

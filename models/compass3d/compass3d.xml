@@ -1,8 +1,7 @@
 <!-- The 3D compass with hip width: Goswami's point masses and 1 m legs on a 5 cm hip, each leg ending
-     in a 1 cm spherical foot on a two-axis ankle (pitch, then roll). Rolling friction lets the stance
-     foot carry the ankle's pitch and roll torques up to (rolling friction coefficient) x (normal force);
-     torsional friction stops it yawing. Parameters and sources: README.md in this folder. Robot only:
-     the floor lives in scene.xml. -->
+     in a light box foot on a two-axis ankle (pitch, then roll), 1 cm above the sole. The stance foot
+     carries the ankle's pitch and roll torques while the centre of pressure stays inside the sole.
+     Parameters and sources: README.md in this folder. Robot only: the floor lives in scene.xml. -->
 <mujoco model="compass3d">
   <compiler angle="radian" autolimits="true"/>
 
@@ -18,10 +17,12 @@
       <default class="ankle">
         <joint type="hinge" armature="1e-4"/>
       </default>
-      <!-- As models/compass_ankle's foot, with torsional friction 0.05 m against yaw slip. -->
+      <!-- A box sole, 20 x 12 x 2 cm, its centre at the ankle: up to four corner contacts carry the
+           ankle's pitch and roll torques (centre of pressure inside the sole) and stop it yawing.
+           Contact softness as models/compass_ankle's foot. -->
       <default class="foot">
-        <geom type="sphere" size="0.01" mass="0" condim="6" priority="1" friction="1 0.05 0.1"
-              solref="0.004 2" solimp="0.8 0.95 0.005" group="3" rgba="0.9 0.3 0.2 1"/>
+        <geom type="box" size="0.1 0.06 0.01" mass="0" condim="3" priority="1" friction="1"
+              solref="0.004 1.2" solimp="0.8 0.95 0.005" group="3" rgba="0.9 0.3 0.2 1"/>
       </default>
     </default>
   </default>
@@ -36,7 +37,11 @@
       <joint name="hip_z" type="slide" axis="0 0 1"/>
       <joint name="hip_yaw" type="hinge" axis="0 0 1"/>
       <joint name="hip_roll" type="hinge" axis="1 0 0"/>
-      <inertial pos="0 0 0" mass="10" diaginertia="1e-9 1e-9 1e-9"/>
+      <!-- The hip mass has a roll and yaw inertia (radius of gyration 0.1 m): without it the yaw of the
+           point masses is nearly free at qpos0, MuJoCo's contact regularization (from the inertia at
+           qpos0) takes the feet for 50 times lighter than they are and the feet sink 2 cm into the
+           floor. The hip does not pitch, so the sagittal dynamics are the point-mass compass's. -->
+      <inertial pos="0 0 0" mass="10" diaginertia="0.1 1e-9 0.1"/>
       <geom name="hip_mass" class="visual" type="sphere" size="0.06" rgba="0.2 0.4 0.8 1"/>
       <geom name="hip_bar" class="visual" type="capsule" fromto="0 0.025 0  0 -0.025 0" size="0.02" rgba="0.2 0.4 0.8 1"/>
       <site name="hip_site" size="0.01"/>
@@ -92,8 +97,8 @@
   </actuator>
 
   <sensor>
-    <!-- [found, normal force, tangential 1, tangential 2, torsional and rolling moments] of each foot. -->
-    <contact name="foot_left_contact" geom1="foot_left_collision" num="1" data="found force torque"/>
-    <contact name="foot_right_contact" geom1="foot_right_collision" num="1" data="found force torque"/>
+    <!-- [number of contacts, net force the foot exerts on the floor (world axes)] of each foot. -->
+    <contact name="foot_left_contact" geom1="foot_left_collision" num="1" reduce="netforce" data="found force"/>
+    <contact name="foot_right_contact" geom1="foot_right_collision" num="1" reduce="netforce" data="found force"/>
   </sensor>
 </mujoco>

@@ -86,8 +86,8 @@
   </actuator>
 
   <sensor>
-    <!-- [found, normal force, tangential 1, tangential 2, torsional and rolling moments] of each foot. -->
-    <contact name="foot_left_contact" geom1="foot_left_collision" num="1" data="found force torque"/>
-    <contact name="foot_right_contact" geom1="foot_right_collision" num="1" data="found force torque"/>
+    <!-- [number of contacts, net force the foot exerts on the floor (world axes)] of each foot. -->
+    <contact name="foot_left_contact" geom1="foot_left_collision" num="1" reduce="netforce" data="found force"/>
+    <contact name="foot_right_contact" geom1="foot_right_collision" num="1" reduce="netforce" data="found force"/>
   </sensor>
 </mujoco>
