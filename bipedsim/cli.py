@@ -136,15 +136,21 @@ def cmd_analyze(args) -> int:
     first = results[engines[0]]
     columns = list(engines) + (["mujoco - hybrid"] if len(engines) == 2 else [])
 
-    def row(label: str, values: list[float], digits: int) -> tuple[str, str]:
+    def row(label: str, values: list[float | None], digits: int) -> tuple[str, str]:
         if len(engines) == 2:
-            values = values + [values[1] - values[0]]
-        return label, "  ".join(f"{x:16.{digits}f}" for x in values)
+            values = values + [None if None in values else values[1] - values[0]]
+        return label, "  ".join(" " * 16 if x is None else f"{x:16.{digits}f}" for x in values)
+
+    def magnitude(engine: str, i: int) -> float | None:
+        magnitudes = results[engine]["eigenvalue_magnitudes"]
+        return magnitudes[i] if i < len(magnitudes) else None  # fewer: neutral coordinates left out
 
     rows = [("", "  ".join(f"{c:>16s}" for c in columns))]
     rows += [row(n, [results[e]["fixed_point"][n] for e in engines], 6) for n in first["fixed_point"]]
-    rows += [row(f"|eigenvalue {i + 1}|", [results[e]["eigenvalue_magnitudes"][i] for e in engines], 4)
-             for i in range(len(first["eigenvalue_magnitudes"]))]
+    rows += [row(f"|eigenvalue {i + 1}|", [magnitude(e, i) for e in engines], 4)
+             for i in range(max(len(results[e]["eigenvalue_magnitudes"]) for e in engines))]
+    neutral = {e: results[e]["neutral_coordinates"] for e in engines if results[e]["neutral_coordinates"]}
+    rows += [(f"neutral ({e})", f"{', '.join(names)}: eigenvalue 1 left out") for e, names in neutral.items()]
     rows.append(row("period (s)", [results[e]["period_s"] for e in engines], 5))
     rows.append(("stable", "  ".join(f"{str(results[e]['stable']):>16s}" for e in engines)))
     if "hybrid" in results:

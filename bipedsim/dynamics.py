@@ -25,12 +25,13 @@ from bipedsim.robot import Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
-POINT, FLAT, EDGE = "point", "flat", "edge"
-"""Contact kinds: point foot without yaw rotation (eqs. 37-38), flat foot (eqs. 19-21), foot rotating
+POINT, PIVOT, FLAT, EDGE = "point", "pivot", "flat", "edge"
+"""Contact kinds: point foot without yaw rotation (eqs. 37-38), point foot free to turn about the
+ground normal (a pivot: the rotating divider of Gregg 2005), flat foot (eqs. 19-21), foot rotating
 about an edge along the contact frame's y axis (eqs. 31-33)."""
 
-_ROWS = {POINT: (0, 1, 2, 5), FLAT: (0, 1, 2, 3, 4, 5), EDGE: (0, 1, 2, 3, 5)}
-_PLANAR_ROWS = {POINT: (0, 2), FLAT: (0, 2, 4), EDGE: (0, 2)}  # in-plane rows (x, z, rotation about y)
+_ROWS = {POINT: (0, 1, 2, 5), PIVOT: (0, 1, 2), FLAT: (0, 1, 2, 3, 4, 5), EDGE: (0, 1, 2, 3, 5)}
+_PLANAR_ROWS = {POINT: (0, 2), PIVOT: (0, 2), FLAT: (0, 2, 4), EDGE: (0, 2)}  # in-plane rows (x, z, rotation about y)
 
 
 @dataclass(frozen=True)
@@ -39,7 +40,7 @@ class FrameContact:
 
     Attributes:
         label: e.g. 'left point', used in reports.
-        kind: POINT, FLAT or EDGE.
+        kind: POINT, PIVOT, FLAT or EDGE.
         frame_id: Pinocchio frame of the contact point (the foot site, sole or edge site).
         rows: held rows of [v_x, v_y, v_z, omega_x, omega_y, omega_z] in the contact axes.
         local_axes: rows in the frame's own axes (flat, edge) rather than the ground's (point).
@@ -84,7 +85,7 @@ def contact(robot: Robot, leg: str, kind: str = POINT, site: str | None = None,
     frame = robot.legs[leg].frame_id if site is None else robot.frame_id(site, f"contact site of {leg}")
     rows = (_PLANAR_ROWS if robot.planar else _ROWS)[kind]
     return FrameContact(label=f"{leg} {kind}", kind=kind, frame_id=frame, rows=rows,
-                        local_axes=kind != POINT and not sole_depth, support=support,
+                        local_axes=kind not in (POINT, PIVOT) and not sole_depth, support=support,
                         sole_depth=sole_depth)
 
 

@@ -41,7 +41,7 @@ GUARDS = ("foot_height", "joint", "lift_off")
 
 _CONTACT_SCHEMA = {
     "leg": Field(str, choices=LEGS, doc="leg of the contact, in the relabeled frame"),
-    "kind": Field(str, default="point", choices=("point", "flat", "edge"), doc="contact type"),
+    "kind": Field(str, default="point", choices=("point", "pivot", "flat", "edge"), doc="contact type"),
     "site": Field(str, default="", doc="contact site for flat and edge contacts (default: the foot site)"),
     "support": Field(list, default=[], doc="(L_a, L_b, l_a, l_b) sole extent in m for the ZMP conditions"),
     "sole_depth": Field(float, default=0.0, minimum=0.0,

@@ -4,6 +4,11 @@ A return map is any function x -> P(x) on section coordinates: the hybrid model'
 (`HybridModel.return_map`) or the MuJoCo loop's (`Simulation.return_map`). A fixed point x* = P(x*)
 is a periodic gait; it is exponentially stable when every eigenvalue of DP(x*) lies inside the unit
 circle (tutorial Theorem 1).
+
+A walker that can turn freely has a neutral coordinate, its heading: turning the whole gait turns the
+next step the same way, P(x + s e_i) = P(x) + s e_i, so DP has the column e_i and an eigenvalue 1 that
+says nothing about stability. Such coordinates are held at their starting value; the fixed point and
+its eigenvalues are those of the map on the others (the quotient by the symmetry).
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ import numpy as np
 from bipedsim.errors import BipedsimError, FixedPointError
 
 ReturnMap = Callable[[np.ndarray], np.ndarray]
+NEUTRAL_TOLERANCE = 1e-4  # how far a neutral coordinate's column of DP may be from e_i
 
 
 @dataclass(frozen=True)
@@ -27,7 +33,9 @@ class FixedPoint:
         residual: |P(x) - x| (max norm) at x.
         iterations: Newton iterations used.
         jacobian: DP(x) by central differences.
-        eigenvalues: of the Jacobian, largest magnitude first.
+        eigenvalues: of the Jacobian without the neutral rows and columns, largest magnitude first.
+        neutral: indices of the neutral coordinates (see the module doc); their change over a step
+            is not part of the residual.
     """
 
     x: np.ndarray
@@ -35,6 +43,7 @@ class FixedPoint:
     iterations: int
     jacobian: np.ndarray
     eigenvalues: np.ndarray
+    neutral: tuple[int, ...] = ()
 
     @property
     def max_abs_eigenvalue(self) -> float:
@@ -58,34 +67,38 @@ def sorted_eigenvalues(J: np.ndarray) -> np.ndarray:
 
 
 def find_fixed_point(P: ReturnMap, x0: np.ndarray, tol: float = 1e-10, max_iterations: int = 20,
-                     step: float = 1e-6) -> FixedPoint:
+                     step: float = 1e-6, neutral: tuple[int, ...] = ()) -> FixedPoint:
     """Solve P(x) = x by Newton's method with a finite-difference Jacobian.
 
-    Each iteration solves (DP - I) dx = x - P(x); a step that does not reduce the residual, or on which
-    the map fails (the walker falls), is halved (up to 10 times). `step` is the central-difference
-    step of the Jacobian.
+    Each iteration solves (DP - I) dx = x - P(x) in the coordinates that are not `neutral` (those stay
+    at their value in x0); a step that does not reduce the residual, or on which the map fails (the
+    walker falls), is halved (up to 10 times). `step` is the central-difference step of the Jacobian.
 
     Raises:
         FixedPointError: no convergence to `tol` within `max_iterations`, or the map failed (the
-            walker fell) at an iterate; the message gives the last iterate and residual.
+            walker fell) at an iterate; or DP is not e_i in a neutral coordinate's column. The
+            message gives the last iterate and residual.
     """
     x = np.asarray(x0, dtype=float)
+    free = np.setdiff1d(np.arange(len(x)), neutral)
     try:
-        r = P(x) - x
+        r = (P(x) - x)[free]
         for iteration in range(1, max_iterations + 1):
-            if np.abs(r).max() < tol:
-                J = jacobian(P, x, step)
-                return FixedPoint(x, float(np.abs(r).max()), iteration - 1, J, sorted_eigenvalues(J))
             J = jacobian(P, x, step)
-            dx = np.linalg.solve(J - np.eye(len(x)), -r)
+            if np.abs(r).max() < tol:
+                _check_neutral(J, neutral, x)
+                return FixedPoint(x, float(np.abs(r).max()), iteration - 1, J,
+                                  sorted_eigenvalues(J[np.ix_(free, free)]), tuple(neutral))
+            dx = np.zeros_like(x)
+            dx[free] = np.linalg.solve(J[np.ix_(free, free)] - np.eye(len(free)), -r)
             for _ in range(10):
                 x_new = x + dx
                 try:
-                    r_new = P(x_new) - x_new
+                    r_new = (P(x_new) - x_new)[free]
                     if np.abs(r_new).max() < np.abs(r).max():
                         break
                 except BipedsimError:
-                    r_new = np.full_like(x, np.inf)
+                    r_new = np.full(len(free), np.inf)
                 dx = dx / 2
             if not np.isfinite(r_new).all():
                 raise FixedPointError(f"Newton's method found no step from x = {np.array2string(x, precision=6)} "
@@ -97,3 +110,12 @@ def find_fixed_point(P: ReturnMap, x0: np.ndarray, tol: float = 1e-10, max_itera
         f"Newton's method did not converge in {max_iterations} iterations: x = "
         f"{np.array2string(x, precision=6)}, |P(x) - x| = {np.abs(r).max():.3g} (tolerance {tol:g})"
     )
+
+
+def _check_neutral(J: np.ndarray, neutral: tuple[int, ...], x: np.ndarray) -> None:
+    """A neutral coordinate's column of DP must be e_i: otherwise the map depends on it."""
+    for i in neutral:
+        deviation = np.abs(J[:, i] - np.eye(len(x))[i]).max()
+        if deviation > NEUTRAL_TOLERANCE:
+            raise FixedPointError(f"coordinate {i} is declared neutral, but at x = {np.array2string(x, precision=6)} "
+                                  f"the return map depends on it: DP's column is {deviation:.3g} from e_{i}")

@@ -64,6 +64,9 @@ DESCRIPTION_SCHEMA = {
     "section": {
         "joints": Field(list, item=str, doc="joints whose (q, v) are the Poincare-section coordinates"),
         "names": Field(list, item=str, doc="names of those coordinates in the stance-left frame"),
+        "neutral": Field(list, item=str, default=[],
+                         doc="names of coordinates the rigid model's motion does not depend on (a free heading): "
+                             "its Poincare analysis holds them fixed (bipedsim.poincare)"),
     },
     "domains": Field(list, item=dict, doc="the hybrid model's domains (bipedsim.hybrid.DOMAIN_SCHEMA)"),
 }
@@ -435,7 +438,17 @@ class Robot:
             raise ModelError(f"{self._source}: key 'section': expected as many names as joints")
         qi, vi = zip(*(self.joint_index(n, "section.joints") for n in joints))
         labels = tuple(names) + tuple(f"d{n}" for n in names)
+        for name in self.description["section"]["neutral"]:
+            if name not in names:
+                raise ModelError(f"{self._source}: key 'section.neutral': '{name}' is not one of the section "
+                                 f"names ({', '.join(names)})")
         return labels, np.array(qi), np.array(vi)
+
+    @property
+    def neutral_section_index(self) -> tuple[int, ...]:
+        """Indices in the section coordinates of the neutral ones (a free heading)."""
+        names = self.description["section"]["names"]
+        return tuple(names.index(n) for n in self.description["section"]["neutral"])
 
     @property
     def section_velocity_index(self) -> np.ndarray:

@@ -187,6 +187,7 @@ class Analysis:
             "engine": self.engine,
             "section": "pre_impact",
             "fixed_point": dict(zip(names, map(float, fp.x))),
+            "neutral_coordinates": [names[i] for i in fp.neutral],
             "eigenvalues": [[float(w.real), float(w.imag)] for w in fp.eigenvalues],
             "eigenvalue_magnitudes": [float(abs(w)) for w in fp.eigenvalues],
             "max_abs_eigenvalue": fp.max_abs_eigenvalue,
@@ -205,8 +206,18 @@ class Analysis:
         return out
 
 
+def _newton_seed(robot: Robot, x: np.ndarray) -> np.ndarray:
+    """The warm-up's last section state with the neutral coordinates (a free heading) at 0: on flat
+    ground every heading is equivalent; on a slope 0 is downhill, the heading from which a gait turns
+    only at second order, so that the heading is neutral there."""
+    x = x.copy()
+    x[list(robot.neutral_section_index)] = 0.0
+    return x
+
+
 def difference(a: dict, b: dict) -> dict:
-    """a - b for two analysis summaries: fixed point by coordinate, eigenvalue magnitudes, period."""
+    """a - b for two analysis summaries: fixed point by coordinate, eigenvalue magnitudes (as many as
+    both have), period."""
     return {
         "fixed_point": {n: a["fixed_point"][n] - b["fixed_point"][n] for n in a["fixed_point"]},
         "eigenvalue_magnitudes": [x - y for x, y in zip(a["eigenvalue_magnitudes"], b["eigenvalue_magnitudes"])],
@@ -237,8 +248,11 @@ def analyze(scenario: Scenario, engine: str) -> Analysis:
         except Fall as fall:
             raise FixedPointError(f"the hybrid walker fell during the {WARMUP_STEPS} warm-up steps that "
                                   f"seed Newton's method: {fall}") from fall
-        x0 = robot.section_coordinates(step.q_minus, step.v_minus)
-        fp = find_fixed_point(model.return_map, x0, step=scenario.jacobian_step[engine])
+        # A rigid footstrike cannot turn a walker with a free heading that is not turning: the heading
+        # is neutral (its eigenvalue 1 is left out).
+        x0 = _newton_seed(robot, robot.section_coordinates(step.q_minus, step.v_minus))
+        fp = find_fixed_point(model.return_map, x0, step=scenario.jacobian_step[engine],
+                              neutral=robot.neutral_section_index)
         period = model.section_to_section(fp.x)[1]
         gait = model.gait_step(fp.x)
         return Analysis(engine, built, fp, model.post_impact(fp.x), period, model.section.name,
@@ -253,6 +267,9 @@ def analyze(scenario: Scenario, engine: str) -> Analysis:
     if warmup.fell:
         raise FixedPointError(f"the MuJoCo walker fell during the {WARMUP_STEPS} warm-up steps "
                               f"that seed Newton's method: {warmup.fall_reason}")
-    fp = find_fixed_point(sim.return_map, warmup.steps[-1].pre_impact, tol=1e-9, step=scenario.jacobian_step[engine])
+    # No neutral coordinates here: MuJoCo's soft footstrike loads both feet for a moment, and on a slope
+    # that turns a walker with a free heading (models/compass3d_divider/README.md).
+    fp = find_fixed_point(sim.return_map, _newton_seed(robot, warmup.steps[-1].pre_impact), tol=1e-9,
+                          step=scenario.jacobian_step[engine])
     step = sim.run(*sim.section_state(fp.x), 1, pre_impact=True).steps[0]
     return Analysis(engine, built, fp, step.post_impact, step.period, relabeling)

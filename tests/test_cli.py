@@ -53,6 +53,15 @@ def test_analyze_hybrid_writes_the_json_contract(tmp_path):
     assert len(result["eigenvalues"]) == 4 and all(len(w) == 2 for w in result["eigenvalues"])
     assert abs(result["max_abs_eigenvalue"] - 0.58) < 0.01
     assert result["violations"] == [] and min(result["admissibility_margins"].values()) > 0
+    assert result["neutral_coordinates"] == []
+
+
+def test_analyze_leaves_a_neutral_heading_out(tmp_path, capsys):
+    out = tmp_path / "analysis.json"
+    assert main(["analyze", "compass3d-divider", "--engine", "hybrid", "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert result["neutral_coordinates"] == ["phi"] and len(result["eigenvalues"]) == 5
+    assert "phi: eigenvalue 1 left out" in capsys.readouterr().out
 
 
 def test_analyze_both_engines_side_by_side(tmp_path, capsys):

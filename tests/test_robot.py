@@ -112,7 +112,9 @@ def test_configuration_rate_matches_integration(any_robot: Robot):
 
 
 def test_mirror_is_an_involution_and_reflects_the_robot(any_robot: Robot):
-    """Relabeling twice is the identity; once, it swaps the feet and reflects them in the x-z plane."""
+    """Relabeling twice is the identity; once, it swaps the feet and reflects them in the x-z plane, or,
+    when it negates no joint (legs hanging from one point: models/compass, models/compass3d_divider),
+    only swaps them."""
     robot = any_robot
     q, v = random_state(robot, np.random.default_rng(11))
     mirror = robot.mirror
@@ -124,7 +126,7 @@ def test_mirror_is_an_involution_and_reflects_the_robot(any_robot: Robot):
     data, data_mirrored = robot.model.createData(), robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, q)
     pin.framesForwardKinematics(robot.model, data_mirrored, mirror.q(q))
-    reflect = np.diag([1.0, -1.0, 1.0])
+    reflect = np.diag([1.0, -1.0, 1.0]) if robot.description["mirror"]["negate_joints"] else np.eye(3)
     for leg, other in (("left", "right"), ("right", "left")):
         np.testing.assert_allclose(data_mirrored.oMf[robot.legs[leg].frame_id].translation,
                                    reflect @ data.oMf[robot.legs[other].frame_id].translation, atol=1e-12)

@@ -63,11 +63,22 @@ def test_runs_are_deterministic():
         assert a.time == b.time
 
 
+def compared_modes(robot) -> np.ndarray:
+    """The section coordinates whose Poincare modes both engines must agree on: all but a free heading
+    and its rate. A rigid footstrike cannot turn a walker that is not turning, MuJoCo's soft one can
+    (models/compass3d_divider/README.md); tests/test_divider.py checks those modes."""
+    n = len(robot.section_names) // 2
+    heading = list(robot.neutral_section_index)
+    return np.setdiff1d(np.arange(2 * n), heading + [i + n for i in heading])
+
+
 @pytest.mark.parametrize("name", available_scenarios())
 def test_mujoco_and_hybrid_eigenvalues_agree(name):
     scenario = load_scenario(name)
-    hybrid, mujoco = (runner.analyze(scenario, engine).fixed_point for engine in ("hybrid", "mujoco"))
-    magnitudes = [np.sort(np.abs(fp.eigenvalues))[::-1] for fp in (hybrid, mujoco)]
+    hybrid, mujoco = (runner.analyze(scenario, engine) for engine in ("hybrid", "mujoco"))
+    modes = compared_modes(hybrid.setup.robot)
+    magnitudes = [np.sort(np.abs(np.linalg.eigvals(a.fixed_point.jacobian[np.ix_(modes, modes)])))[::-1]
+                  for a in (hybrid, mujoco)]
     print(f"{name}: eigenvalue magnitudes hybrid {np.round(magnitudes[0], 4)}, MuJoCo {np.round(magnitudes[1], 4)}")
     np.testing.assert_allclose(magnitudes[1], magnitudes[0], atol=scenario.eigenvalue_agreement)
-    assert mujoco.max_abs_eigenvalue < 1
+    assert mujoco.fixed_point.max_abs_eigenvalue < 1
