@@ -1,4 +1,5 @@
-"""The `bipedsim` command: list scenarios, run one in MuJoCo, analyze its periodic gait.
+"""The `bipedsim` command: list scenarios, run one in MuJoCo, analyze its periodic gait, tabulate the
+symmetric hybrid systems of Razavi et al. 2017.
 
 Exit status: 0 when the requested steps were walked (or the analysis succeeded), 1 when the walker
 fell (or Newton's method failed), 2 for bad input.
@@ -163,6 +164,24 @@ def cmd_analyze(args) -> int:
     return 0
 
 
+def cmd_shs_table(args) -> int:
+    """Example 26 (3D LIP with a force, x0 = 0.3, y0 = 0.4, omega^2 = 9): the limit cycle and eigenvalues
+    of each case of the paper's Table 1, beside its Table 2."""
+    from bipedsim import shs
+
+    rows = shs.lip3d_force_table()
+    _write_json(args.json, rows)
+    keys = ("L", "K", "lambda1", "lambda1_shs", "lambda2", "lambda2_shs")
+    lines = [("case (F0, c1, c2)", "  ".join(f"{k:>11s}" for k in keys))]
+    for row, (case, force, c1, c2) in zip(rows, shs.TABLE1):
+        lines.append((f"{case} ({force:g}, {c1:g}, {c2:g})", "  ".join(f"{row[k]:11.4f}" for k in keys)))
+        lines.append(("  paper (Table 2)", "  ".join(f"{v:11.3f}" for v in shs.TABLE2[case])))
+    print("3D LIP with a force along x (Razavi et al. 2017, Example 26): PSHS limit cycles (L*, K*), their "
+          "eigenvalues, and the SHS's at the same K*")
+    print(_table(lines))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="bipedsim", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -185,6 +204,10 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.add_argument("--engine", choices=("hybrid", "mujoco", "both"), default="hybrid",
                          help="hybrid: rigid-contact model; mujoco: the MuJoCo loop; both: side by side")
     analyze.set_defaults(func=cmd_analyze)
+
+    table = sub.add_parser("shs-table", help="the symmetric-hybrid-system table of Razavi et al. 2017 (Example 26)")
+    table.add_argument("--json", metavar="FILE", help="write the rows as a JSON list to FILE")
+    table.set_defaults(func=cmd_shs_table)
     return parser
 
 
