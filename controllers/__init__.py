@@ -4,6 +4,7 @@ from controllers.base import ControlInput, Controller
 from controllers.hzd import HZDController
 from controllers.passive import PassiveController
 from controllers.routhian import RouthianController
+from controllers.shs import SHSController
 from controllers.symmetry import SymmetryController
 
 CONTROLLERS: dict[str, type[Controller]] = {
@@ -11,6 +12,7 @@ CONTROLLERS: dict[str, type[Controller]] = {
     "hzd": HZDController,
     "symmetry": SymmetryController,
     "routhian": RouthianController,
+    "shs": SHSController,
 }
 
 __all__ = ["CONTROLLERS", "ControlInput", "Controller"]
