@@ -43,6 +43,7 @@ class StepStartHybridSystem:
         guard: h(q), zero on the switching surface; the step ends where h crosses zero upward.
         impact: q_dot+ as a function of q_dot- (the velocity part of the reset).
         odd: how many leading coordinates are odd (phi); the others are even (psi).
+        tolerance: solve_ivp's rtol and atol.
     """
 
     acceleration: Acceleration
@@ -50,6 +51,7 @@ class StepStartHybridSystem:
     guard: Callable[[np.ndarray], float]
     impact: Callable[[np.ndarray], np.ndarray]
     odd: int
+    tolerance: float = _TOLERANCE
 
     def flow(self, t: float, y: np.ndarray) -> np.ndarray:
         k = len(self.start)
@@ -67,7 +69,7 @@ class StepStartHybridSystem:
             return self.guard(y[:k])
         reach.terminal, reach.direction = True, 1.0
         sol = solve_ivp(self.flow, (0.0, t_max), np.concatenate([self.start, q_dot]), method="DOP853",
-                        rtol=_TOLERANCE, atol=_TOLERANCE, events=reach)
+                        rtol=self.tolerance, atol=self.tolerance, events=reach)
         if not sol.t_events[0].size:
             raise SimulationError(f"no impact within {t_max:g} s from step-start velocity {np.round(q_dot, 6).tolist()}")
         y = sol.y_events[0][0]
@@ -85,7 +87,7 @@ class StepStartHybridSystem:
             return y[0]
         mid_step.terminal, mid_step.direction = True, 1.0
         sol = solve_ivp(self.flow, (0.0, t_max), np.concatenate([self.start, q_dot]), method="DOP853",
-                        rtol=_TOLERANCE, atol=_TOLERANCE, events=mid_step)
+                        rtol=self.tolerance, atol=self.tolerance, events=mid_step)
         if not sol.t_events[0].size:
             raise SimulationError(f"phi does not reach 0 within {t_max:g} s from {np.round(q_dot, 6).tolist()}")
         return float(sol.y_events[0][0][3])
@@ -271,3 +273,72 @@ def _real(w: complex) -> float:
     if abs(np.imag(w)) > 1e-9:
         raise SimulationError(f"expected a real eigenvalue, got {w}")
     return float(np.real(w))
+
+
+# ------------------------------------------------------------------------- a robot's zero dynamics
+class HipZeroDynamics:
+    """The zero dynamics of a biped whose SHS controller (controllers/shs.py, swing = 'scissor') holds
+    its outputs at zero, in the hip's coordinates (x, y) relative to the stance foot (Example 19;
+    equivalent to (q1, q2) by Proposition 6): x forward, y from the hip out to the stance foot (the
+    paper's alternating frame). `acceleration` is its vector field (x_ddot, y_ddot), obtained from the
+    full model: the state on the zero dynamics manifold is rebuilt (stance leg by inverse kinematics,
+    swing leg mirrored, torso and knees at their targets) and the controller's torques applied."""
+
+    def __init__(self, robot, controller):
+        from bipedsim.hybrid import constrained_state  # bipedsim.hybrid imports the controllers
+
+        self.robot, self.controller = robot, controller
+        self._constrained_state = constrained_state
+        names = robot.section_names
+        self._index = {n: i for i, n in enumerate(names[:len(names) // 2])}
+        self._n = len(names) // 2
+        self._hip = controller.hip_point
+        self._stance_foot = robot.legs["left"].frame_id
+
+    def _section(self, stance: np.ndarray, stance_rates: np.ndarray) -> np.ndarray:
+        """Section coordinates on the manifold from the stance leg's (roll, pitch) and their rates."""
+        i, n, pitch = self._index, self._n, self.controller.params["pitch"]
+        x = np.zeros(2 * n)
+        x[i["theta_p"]] = pitch
+        x[i["roll_stance"]], x[i["pitch_stance"]] = stance
+        x[i["roll_swing"]], x[i["pitch_swing"]] = -stance[0], -stance[1] - 2 * pitch
+        x[n + i["roll_stance"]], x[n + i["pitch_stance"]] = stance_rates
+        x[n + i["roll_swing"]], x[n + i["pitch_swing"]] = -stance_rates[0], -stance_rates[1]
+        return x
+
+    def _hip_state(self, q_full, v_full) -> tuple[np.ndarray, np.ndarray]:
+        dynamics = self.controller.dynamics
+        offset = dynamics.frame_position(q_full, self.robot.hip_frame_id) - dynamics.frame_position(q_full, self._stance_foot)
+        velocity = dynamics.frame_velocity(q_full, v_full, self.robot.hip_frame_id)
+        return np.array([offset[0], -offset[1]]), np.array([velocity[0], -velocity[1]])
+
+    def state(self, q: np.ndarray, q_dot: np.ndarray):
+        """The full relabeled state (q, v) on the manifold with hip coordinates q and rates q_dot."""
+        dynamics, constraints = self.controller.dynamics, self.controller.constraints
+        stance = np.zeros(2)
+        for _ in range(20):  # Newton on the stance leg's roll and pitch
+            full = self._constrained_state(self.robot, dynamics, constraints, self._section(stance, np.zeros(2)))
+            error = self._hip_state(*full)[0] - q
+            if np.abs(error).max() < 1e-12:
+                break
+            J = np.column_stack([
+                (self._hip_state(*self._constrained_state(self.robot, dynamics, constraints,
+                                                          self._section(stance + 1e-7 * e, np.zeros(2))))[0] - q - error) / 1e-7
+                for e in np.eye(2)])
+            stance = stance - np.linalg.solve(J, error)
+        rates = np.linalg.solve(np.column_stack([
+            self._hip_state(*self._constrained_state(self.robot, dynamics, constraints, self._section(stance, e)))[1]
+            for e in np.eye(2)]), q_dot)
+        return self._constrained_state(self.robot, dynamics, constraints, self._section(stance, rates))
+
+    def acceleration(self, q: np.ndarray, q_dot: np.ndarray) -> np.ndarray:
+        """(x_ddot, y_ddot) of the zero dynamics at hip coordinates q and rates q_dot."""
+        from controllers.base import ControlInput
+
+        q_full, v_full = self.state(q, q_dot)
+        controller, dynamics = self.controller, self.controller.dynamics
+        u = controller.torques(ControlInput(0.0, q_full, v_full, "left", 0, 0.0))
+        a, _ = dynamics.constrained_acceleration(q_full, v_full, self.robot.B @ u, controller.constraints)
+        J, drift = dynamics.jacobian_and_drift(q_full, v_full, (self._hip,))
+        hip = J @ a + drift
+        return np.array([hip[0], -hip[1]])

@@ -1,6 +1,7 @@
-"""The 8-DOF ATRIAS-like biped (models/atrias8) under the SHS controller (controllers/shs.py) on the
-hybrid engine, with the real impact. The MuJoCo scenario is not in scenarios/ yet: it does not walk
-300 steps (models/atrias8/README.md)."""
+"""The 8-DOF ATRIAS-like biped (models/atrias8) under the SHS controller (controllers/shs.py): its zero
+dynamics as a symmetric hybrid system (Examples 19 and 27), and its gait on the hybrid engine with the
+real impact (Example 28). The MuJoCo scenario is not in scenarios/ yet: it does not walk 300 steps
+(models/atrias8/README.md)."""
 
 from pathlib import Path
 
@@ -8,8 +9,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from bipedsim import runner
+from bipedsim import runner, shs
+from bipedsim.robot import load_robot
 from bipedsim.scenario import load_scenario
+from controllers import CONTROLLERS
 from controllers.base import ControlInput
 
 SCENARIO = Path(__file__).parent / "fixtures" / "atrias8-shs.toml"
@@ -53,3 +56,61 @@ def test_the_hybrid_gait_is_stable_and_admissible(scenario):
     print(f"period {analysis.period:.4f} s, |eigenvalues| {np.round(magnitudes[:6], 4)}")
     assert analysis.fixed_point.max_abs_eigenvalue < 1 and analysis.violations == []
     assert magnitudes[0] > 0.5  # the slow modes of the zero dynamics; the outputs' modes are fast
+
+
+X0, Y0 = 0.2, 0.21  # the gait of Fig. 14
+
+
+def zero_dynamics(pitch: float, c1: float = 1.0, c2: float = 1.0) -> shs.StepStartHybridSystem:
+    """The zero dynamics under scissor symmetry (Example 19), torso leaning `pitch`, with Example 27's
+    impact (x_dot+, y_dot+) = (c1 x_dot-, -c2 y_dot-) from (-x0, y0) on the circle of eq. 29."""
+    robot = load_robot("atrias8")
+    controller = CONTROLLERS["shs"](robot, {"x0": X0, "y0": Y0, "pitch": pitch, "swing": "scissor"})
+    dynamics = shs.HipZeroDynamics(robot, controller)
+    return shs.StepStartHybridSystem(dynamics.acceleration, np.array([-X0, Y0]), shs.circle_guard(X0, Y0),
+                                     lambda v: np.array([c1 * v[0], -c2 * v[1]]), odd=1, tolerance=1e-9)
+
+
+def test_the_zero_dynamics_is_symmetric_without_a_lean():
+    """Proposition 20: with the torso upright the zero dynamics is odd in x and even in y (in the hip
+    coordinates, equivalent to (q1, q2) by Proposition 6); leaning the torso breaks the symmetry."""
+    states = np.random.default_rng(0).uniform([-0.2, 0.15, 0.3, -0.5], [0.2, 0.25, 1.0, 0.5], size=(10, 4))
+    assert shs.odd_even_residual(zero_dynamics(0.0).acceleration, 1, states) < 1e-10
+    assert shs.odd_even_residual(zero_dynamics(0.2).acceleration, 1, states) > 0.1
+
+
+@pytest.fixture(scope="module")
+def shs_orbit():
+    """A synchronized step of the SHS zero dynamics (no lean, trivial impact), 0.7 m/s forward."""
+    system = zero_dynamics(0.0)
+    return system, system.synchronized_velocity(0.7, (-0.9, -0.3))
+
+
+def test_the_shs_zero_dynamics_has_periodic_orbits_with_an_eigenvalue_1(shs_orbit):
+    """Corollary 12 and Proposition 14 on the 8-DOF zero dynamics (Example 19, Fig. 14): a synchronized
+    step repeats; the restricted Poincare map has the eigenvalues 1 (energy) and the self-synchronizing one."""
+    system, q_dot = shs_orbit
+    np.testing.assert_allclose(system.poincare_map(q_dot), q_dot, atol=1e-8)
+    eigenvalues = shs.periodic_orbit_eigenvalues(system, q_dot)
+    print(f"synchronized start {np.round(q_dot, 5)}, eigenvalues {np.round(eigenvalues, 4)}")
+    assert eigenvalues[0].real == pytest.approx(1.0, abs=1e-5) and abs(eigenvalues[1]) < 1
+
+
+def test_asymmetries_leave_one_limit_cycle_that_five_energies_reach(shs_orbit):
+    """Example 27, Figs. 17-18: with the torso leaning 0.2 rad and c1 = c2 = 0.95 the zero dynamics has
+    an isolated stable limit cycle, and walks that start with five different kinetic energies approach
+    its kinetic energy."""
+    pshs = zero_dynamics(0.2, 0.95, 0.95)
+    cycle = shs.limit_cycle(pshs, shs_orbit[1])
+    K_star = shs.kinetic_energy(cycle.q_dot)
+    distances = []
+    for x_dot in (0.7, 0.8, 0.9, 1.1, 1.3):
+        q_dot = np.array([x_dot, -9.81 * X0 * Y0 / x_dot])  # the 3D LIP's synchronized start (omega^2 = g / 1 m)
+        first = abs(shs.kinetic_energy(q_dot) - K_star)
+        for _ in range(20):
+            q_dot = pshs.poincare_map(q_dot)
+        distances.append((first, abs(shs.kinetic_energy(q_dot) - K_star)))
+    print(f"limit cycle {np.round(cycle.q_dot, 4)}, K* = {K_star:.4f} J/kg, |eigenvalues| "
+          f"{np.round(np.abs(cycle.eigenvalues), 4)}; |K - K*| at steps 0 and 20: {np.round(distances, 4).tolist()}")
+    assert np.abs(cycle.eigenvalues).max() < 1
+    assert max(d for _, d in distances) < 0.2 * max(d for d, _ in distances)
