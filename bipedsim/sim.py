@@ -298,6 +298,7 @@ class Simulation:
         m, d, robot, controller = self.model, self.data, self.robot, self.controller
         sensordata, site_xpos, ctrl = d.sensordata, d.site_xpos, d.ctrl
         normal, forward = self.ground.normal, self.ground.forward
+        nx, ny, nz = self._normal
         sensor, site = self.ids.contact_sensor_adr, self.ids.foot_site
         hip_site, substeps_after_tick = self.ids.hip_site, self.substeps - 1
         mirror_u = robot.mirror.u
@@ -373,12 +374,14 @@ class Simulation:
                 step.double_support = t - step.start_time
             if role != "lifting":  # single support
                 adr = sensor[stance]
-                floor_force = -sensordata[adr + 1:adr + 4]  # on the foot, world axes
-                f_normal = floor_force @ normal
+                # The sensor gives the force the foot exerts on the floor (world axes); the floor's on
+                # the foot is its opposite. Scalars: this runs every control tick.
+                fx, fy, fz = -sensordata[adr + 1], -sensordata[adr + 2], -sensordata[adr + 3]
+                f_normal = fx * nx + fy * ny + fz * nz
                 if f_normal < step.min_normal_force:
                     step.min_normal_force = f_normal
                 if f_normal > 0:
-                    ratio = np.linalg.norm(floor_force - f_normal * normal) / f_normal
+                    ratio = math.sqrt(max(fx * fx + fy * fy + fz * fz - f_normal * f_normal, 0.0)) / f_normal
                     if ratio > step.max_friction_ratio:
                         step.max_friction_ratio = ratio
                 if step.settle_speed is not None and self._normal_speed(site[stance]) < step.settle_speed:
