@@ -26,7 +26,8 @@ TIMES = np.linspace(0.0, 0.3, 7)  # before the footstrike
 
 def ours(x: np.ndarray, phi: float, phi_dot: float) -> np.ndarray:
     """The walker's section coordinates (phi, theta_stance, theta_swing and rates) of the paper's
-    (theta_ns, theta_s, rates) and phi. hip_yaw = pi - phi: it turns the other way."""
+    (theta_ns, theta_s, rates) and phi. hip_yaw turns the other way: it is -phi up to a constant
+    (pi - phi by eq. 24's geometry); the tests start both at 0."""
     return np.array([-phi, x[1], x[0], -phi_dot, x[3], x[2]])
 
 
