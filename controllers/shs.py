@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 
 from bipedsim.dynamics import Dynamics, FrameContact
 from bipedsim.errors import SimulationError
@@ -65,11 +66,16 @@ class SHSController(Controller):
         self._stance_foot = robot.legs["left"].frame_id
         self._mass = float(sum(i.mass for i in robot.model.inertias))
 
-    def step_progress(self, q: np.ndarray) -> float:
+    def _positions(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World positions of the hip, the stance foot and the swing foot (one kinematics pass)."""
+        data = self.dynamics.data
+        pin.framesForwardKinematics(self.robot.model, data, q)
+        return tuple(data.oMf[f].translation.copy()
+                     for f in (self.robot.hip_frame_id, self._stance_foot, self._swing_foot.frame_id))
+
+    def _progress(self, hip: np.ndarray, stance_foot: np.ndarray) -> float:
         """s in [0, 1]: the hip's way from x = -x0 to x = +x0 relative to the stance foot."""
-        hip = self.dynamics.frame_position(q, self.robot.hip_frame_id)
-        foot = self.dynamics.frame_position(q, self._stance_foot)
-        return min(max((hip[0] - foot[0] + self.x0) / (2.0 * self.x0), 0.0), 1.0)
+        return min(max((hip[0] - stance_foot[0] + self.x0) / (2.0 * self.x0), 0.0), 1.0)
 
     def outputs(self, q: np.ndarray, v: np.ndarray):
         """(y, dy/dt, J, drift) with dy/dt = J v and d2y/dt2 = J a + drift, for the six outputs."""
@@ -92,9 +98,10 @@ class SHSController(Controller):
         J_pair, drift_pair = self.dynamics.jacobian_and_drift(q, v, (self.hip_point, self._swing_foot))
         J[3:5] = J_pair[:2] - J_pair[2:]
         drift[3:5] = drift_pair[:2] - drift_pair[2:]
-        hip_minus_foot = (self.dynamics.frame_position(q, self.robot.hip_frame_id)
-                          - self.dynamics.frame_position(q, self._swing_foot.frame_id))
-        knee_target = p["knee_lift"] * math.sin(math.pi * min(self.step_progress(q) / p["knee_straight_at"], 1.0))
+        hip, stance_foot, swing_foot = self._positions(q)
+        hip_minus_foot = hip - swing_foot
+        progress = self._progress(hip, stance_foot)
+        knee_target = p["knee_lift"] * math.sin(math.pi * min(progress / p["knee_straight_at"], 1.0))
         y = np.array(posture + [hip_minus_foot[0] + self.x0, hip_minus_foot[1] - self.params["y0"],
                                 q[self._q["knee_right"]] - knee_target])
         return y, J @ v, J, drift
