@@ -55,27 +55,23 @@ class SHSController(Controller):
         self.dynamics = Dynamics(robot)
         self.constraints = stance_constraints(robot)
         self.x0 = self.params["x0"]
-        names = ("theta_r", "theta_p", "knee_left", "knee_right", "hip_roll_left", "hip_roll_right",
+        names = ("pelvis_yaw", "theta_r", "theta_p", "knee_left", "knee_right", "hip_roll_left", "hip_roll_right",
                  "hip_pitch_left", "hip_pitch_right")
         self._q = {n: robot.joint_index(n, "controller (model joints)")[0] for n in names}
         self._v = {n: robot.joint_index(n, "controller (model joints)")[1] for n in names}
         frame = lambda label, frame_id: FrameContact(label=label, kind="point", frame_id=frame_id, rows=(0, 1),
                                                      local_axes=False)
         self._swing_foot = frame("swing foot", robot.legs["right"].frame_id)
+        self._stance_foot = frame("stance foot", robot.legs["left"].frame_id)
         self.hip_point = frame("hip", robot.hip_frame_id)
-        self._stance_foot = robot.legs["left"].frame_id
         self._mass = float(sum(i.mass for i in robot.model.inertias))
 
     def _positions(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """World positions of the hip, the stance foot and the swing foot (one kinematics pass)."""
+        """World positions of the hip, the swing foot and the stance foot (one kinematics pass)."""
         data = self.dynamics.data
         pin.framesForwardKinematics(self.robot.model, data, q)
-        return tuple(data.oMf[f].translation.copy()
-                     for f in (self.robot.hip_frame_id, self._stance_foot, self._swing_foot.frame_id))
-
-    def _progress(self, hip: np.ndarray, stance_foot: np.ndarray) -> float:
-        """s in [0, 1]: the hip's way from x = -x0 to x = +x0 relative to the stance foot."""
-        return min(max((hip[0] - stance_foot[0] + self.x0) / (2.0 * self.x0), 0.0), 1.0)
+        return tuple(data.oMf[f.frame_id].translation.copy()
+                     for f in (self.hip_point, self._swing_foot, self._stance_foot))
 
     def outputs(self, q: np.ndarray, v: np.ndarray):
         """(y, dy/dt, J, drift) with dy/dt = J v and d2y/dt2 = J a + drift, for the six outputs."""
@@ -95,16 +91,47 @@ class SHSController(Controller):
                                     q[qi["hip_roll_left"]] + q[qi["hip_roll_right"]] + 2 * q[qi["theta_r"]],
                                     q[qi["knee_right"]]])
             return y, J @ v, J, drift
-        J_pair, drift_pair = self.dynamics.jacobian_and_drift(q, v, (self.hip_point, self._swing_foot))
-        J[3:5] = J_pair[:2] - J_pair[2:]
-        drift[3:5] = drift_pair[:2] - drift_pair[2:]
-        hip, stance_foot, swing_foot = self._positions(q)
-        hip_minus_foot = hip - swing_foot
-        progress = self._progress(hip, stance_foot)
-        knee_target = p["knee_lift"] * math.sin(math.pi * min(progress / p["knee_straight_at"], 1.0))
-        y = np.array(posture + [hip_minus_foot[0] + self.x0, hip_minus_foot[1] - self.params["y0"],
+        # Hip minus swing foot and hip minus stance foot, horizontal, in the pelvis heading frame.
+        frames = (self.hip_point, self._swing_foot, self._stance_foot)
+        J_points, drift_points = self.dynamics.jacobian_and_drift(q, v, frames)
+        positions = self._positions(q)
+        pairs = [self._in_heading_frame(q, v, positions[0] - positions[i], J_points[:2] - J_points[2 * i:2 * i + 2],
+                                        drift_points[:2] - drift_points[2 * i:2 * i + 2]) for i in (1, 2)]
+        (swing_offset, J[3:5], drift[3:5]), (stance_offset, J_stance, drift_stance) = pairs
+        # q6^d depends on q through the step progress s: its derivatives enter the swing-knee row, so
+        # the knee tracks the lift instead of lagging behind it.
+        knee_target, slope, curvature = self._knee_target((stance_offset[0] + self.x0) / (2.0 * self.x0))
+        ds_dq, ds_drift = J_stance[0] / (2.0 * self.x0), drift_stance[0] / (2.0 * self.x0)
+        J[5] -= slope * ds_dq
+        drift[5] = -slope * ds_drift - curvature * (ds_dq @ v) ** 2
+        y = np.array(posture + [swing_offset[0] + self.x0, swing_offset[1] - self.params["y0"],
                                 q[self._q["knee_right"]] - knee_target])
         return y, J @ v, J, drift
+
+    def _in_heading_frame(self, q, v, offset, J_offset, drift_offset):
+        """A world-horizontal vector p (with dp/dt = J v, d2p/dt2 = J a + drift) in the pelvis heading
+        frame, r = R(-psi) p, and the same for r: the outputs do not change when the walker turns
+        about the vertical, whose heading no output holds (MuJoCo's feet creep in yaw)."""
+        psi, psi_dot = q[self._q["pelvis_yaw"]], v[self._v["pelvis_yaw"]]
+        c, s = math.cos(psi), math.sin(psi)
+        R, dR = np.array([[c, s], [-s, c]]), np.array([[-s, c], [-c, -s]])  # R(-psi), dR/dpsi
+        p, p_dot = offset[:2], J_offset @ v
+        J = R @ J_offset
+        J[:, self._v["pelvis_yaw"]] += dR @ p
+        drift = R @ drift_offset + 2.0 * psi_dot * dR @ p_dot - psi_dot**2 * R @ p
+        return R @ p, J, drift
+
+    def _knee_target(self, progress: float) -> tuple[float, float, float]:
+        """q6^d and its first two derivatives in s: knee_lift sin^2(pi s / knee_straight_at) until the
+        swing leg straightens (smooth at both ends, so the knee's reference has no kinks), then 0."""
+        p = self.params
+        end = p["knee_straight_at"]
+        if not 0.0 < progress < end:
+            return 0.0, 0.0, 0.0
+        angle = 2.0 * math.pi * progress / end
+        rate = 2.0 * math.pi / end
+        lift = p["knee_lift"]
+        return lift * (1.0 - math.cos(angle)) / 2.0, lift * rate * math.sin(angle) / 2.0, lift * rate**2 * math.cos(angle) / 2.0
 
     def torques(self, x: ControlInput) -> np.ndarray:
         p = self.params
@@ -112,8 +139,10 @@ class SHSController(Controller):
         w, k = p["omega"], p["k"]
         target = -w**2 * y - 2.0 * w * dy
         if p["swing"] == "placement":
-            # Swing-foot placement: dy/dt -> -k y, reached with the damping of the other outputs (eq. 58).
-            target[3:5] = -k * dy[3:5] - 2.0 * w * (dy[3:5] + k * y[3:5])
+            # Swing-foot placement converging at the rate k (eq. 58), critically damped: the double pole
+            # at -k keeps the swing foot's start after the impact gentle (a pole at -2 omega asked
+            # the hips for 250 N m there).
+            target[3:5] = -(k**2) * y[3:5] - 2.0 * k * dy[3:5]
         a0, A = self.dynamics.acceleration_map(x.q, x.v, self.robot.B, self.constraints)
         decoupling = J @ A
         try:

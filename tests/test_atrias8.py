@@ -7,6 +7,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from bipedsim import runner, shs
@@ -44,8 +45,29 @@ def test_input_output_linearization_imposes_the_output_dynamics(scenario):
     p = controller.params
     w, k = p["omega"], p["k"]
     target = -w**2 * y - 2 * w * dy
-    target[3:5] = -k * dy[3:5] - 2 * w * (dy[3:5] + k * y[3:5])
+    target[3:5] = -k**2 * y[3:5] - 2 * k * dy[3:5]
     np.testing.assert_allclose(J @ a + drift, target, atol=1e-8)
+
+
+@pytest.mark.parametrize("progress", [0.1, 0.25, 0.45])
+def test_output_jacobian_and_drift_are_the_outputs_derivatives(scenario, progress):
+    """dy/dt = J v and d2y/dt2 = J a + drift, checked by central differences along q(t) = q + v t +
+    a t^2 / 2 with the pelvis turning (the heading-frame rotation) and mid-lift (q6^d's slope)."""
+    built = runner.setup(scenario)
+    q, v, _ = built.initial_state()
+    controller, robot = built.controller, built.robot
+    yaw_q, yaw_v = robot.joint_index("pelvis_yaw", "test")
+    q, v = q.copy(), v.copy()
+    q[yaw_q], v[yaw_v] = 0.4, 0.7
+    # The step's progress s = (d + x0) / (2 x0) from the hip's lead d on the stance foot (-x0 here).
+    controller.x0 = controller.params["x0"] / (1 - 2 * progress)
+    a = np.random.default_rng(3).normal(size=v.size)
+    at = lambda t: (pin.integrate(robot.model, q, v * t + a * t * t / 2), v + a * t)
+    h = 1e-5
+    (y_p, dy_p, _, _), (y_m, dy_m, _, _) = (controller.outputs(*at(h)), controller.outputs(*at(-h)))
+    _, dy, J, drift = controller.outputs(q, v)
+    np.testing.assert_allclose(dy, (y_p - y_m) / (2 * h), atol=1e-6)
+    np.testing.assert_allclose(J @ a + drift, (dy_p - dy_m) / (2 * h), atol=1e-4)
 
 
 def test_the_hybrid_gait_is_stable_and_admissible(scenario):
