@@ -1,5 +1,5 @@
-"""The `bipedsim` command: list scenarios, run one in MuJoCo, analyze its periodic gait, tabulate the
-symmetric hybrid systems of Razavi et al. 2017.
+"""The `bipedsim` command: list scenarios, run one in MuJoCo, analyze its periodic gait, draw an SHS
+walker's footprints, tabulate the symmetric hybrid systems of Razavi et al. 2017.
 
 Exit status: 0 when the requested steps were walked (or the analysis succeeded), 1 when the walker
 fell (or Newton's method failed), 2 for bad input.
@@ -182,6 +182,30 @@ def cmd_shs_table(args) -> int:
     return 0
 
 
+def cmd_footprint(args) -> int:
+    """Figs. 18-19 of Razavi et al. 2017 for an SHS scenario: hip and COM paths beside the SHS ally's,
+    and the step-start kinetic energies of MuJoCo walks from five energies."""
+    from bipedsim import footprint, runner
+
+    scenario = load_scenario(args.scenario, args.set)
+    _writable("--out", args.out)
+    _writable("--json", args.json)
+    result = footprint.footprints(runner.setup(scenario), args.steps)
+    footprint.draw(result, Path(args.out), f"{scenario.name}: {scenario.description}")
+    _write_json(args.json, result.summary())
+    final = [f"{e[-1]:.4f}" for e in result.energies]
+    print(f"{scenario.name}: footprints (Razavi et al. 2017, Figs. 18-19)")
+    print(_table([
+        ("step-start kinetic energy", "rates x " + ", ".join(f"{s:g}" for s in footprint.ENERGY_SCALES) + " (J/kg)"),
+        ("  at step 0", ", ".join(f"{e[0]:.4f}" for e in result.energies)),
+        (f"  at step {len(result.energies[0]) - 1}", ", ".join(final)),
+        ("mean COM x ahead of the stance foot", f"SHS {1000 * result.shs_mean_com_x:.2f} mm, MuJoCo "
+         f"{1000 * result.walk_mean_com_x:.2f} mm (last {result.tail} steps)"),
+        ("figure", args.out),
+    ] + ([("json", args.json)] if args.json else [])))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="bipedsim", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -204,6 +228,13 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.add_argument("--engine", choices=("hybrid", "mujoco", "both"), default="hybrid",
                          help="hybrid: rigid-contact model; mujoco: the MuJoCo loop; both: side by side")
     analyze.set_defaults(func=cmd_analyze)
+
+    prints = sub.add_parser("footprint", help="hip and COM footprints of an SHS scenario beside its SHS ally "
+                                              "(Razavi et al. 2017, Figs. 18-19)")
+    scenario_args(prints)
+    prints.add_argument("--out", required=True, metavar="FILE.png", help="the figure (png, svg or pdf)")
+    prints.add_argument("--steps", type=int, default=40, help="steps of each MuJoCo walk (default: 40)")
+    prints.set_defaults(func=cmd_footprint)
 
     table = sub.add_parser("shs-table", help="the symmetric-hybrid-system table of Razavi et al. 2017 (Example 26)")
     table.add_argument("--json", metavar="FILE", help="write the rows as a JSON list to FILE")

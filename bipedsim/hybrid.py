@@ -347,9 +347,11 @@ class HybridModel:
         return sol, float(sol.t_events[0][0]), sol.y_events[0][0]
 
     # ------------------------------------------------------------------------------ resets
-    def reset(self, domain: Domain, q: np.ndarray, v_minus: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[Check]]:
+    def reset(self, domain: Domain, q: np.ndarray, v_minus: np.ndarray, t: float = 0.0,
+              step: int = 0) -> tuple[np.ndarray, np.ndarray, list[Check]]:
         """A domain's reset: the rigid impact onto its impact constraints (tutorial eqs. 45-47), if
-        any, then relabeling if the domain relabels.
+        any, then relabeling if the domain relabels (a footstrike: the controller's `on_impact` sees
+        the pre-impact state first).
 
         Returns:
             (q_plus, v_plus, checks): the post-reset state and the impact's admissibility checks
@@ -357,6 +359,8 @@ class HybridModel:
         """
         checks: list[Check] = []
         v_plus = v_minus
+        if domain.relabel:
+            self.controller.on_impact(ControlInput(t, q, v_minus, "left" if step % 2 == 0 else "right", step, 0.0))
         if domain.impact is not None:
             v_plus, impulse = self.dynamics.impact(q, v_minus, domain.impact)
             checks += constraint_checks(domain.impact, split_multipliers(domain.impact, impulse),
@@ -407,7 +411,7 @@ class HybridModel:
                 pin.framesForwardKinematics(self.robot.model, self._kinematics, q_minus)
                 feet = [self._kinematics.oMf[self.robot.legs[leg].frame_id].translation for leg in LEGS]
                 record.step_length = float(abs(self.ground.forward @ (feet[1] - feet[0])))
-            q_plus, v_plus, checks = self.reset(domain, q_minus, v_minus)
+            q_plus, v_plus, checks = self.reset(domain, q_minus, v_minus, t, step)
             for check in checks:
                 _keep_worst(worst, check, t, domain.name)
             y = np.concatenate([q_plus, v_plus])

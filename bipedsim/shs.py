@@ -57,6 +57,19 @@ class StepStartHybridSystem:
         k = len(self.start)
         return np.concatenate([y[k:], self.acceleration(y[:k], y[k:])])
 
+    def _solve(self, q_dot: np.ndarray, t_max: float, dense_output: bool = False):
+        """solve_ivp from (start, q_dot) to the switching surface."""
+        k = len(self.start)
+
+        def reach(t, y):
+            return self.guard(y[:k])
+        reach.terminal, reach.direction = True, 1.0
+        sol = solve_ivp(self.flow, (0.0, t_max), np.concatenate([self.start, q_dot]), method="DOP853",
+                        rtol=self.tolerance, atol=self.tolerance, events=reach, dense_output=dense_output)
+        if not sol.t_events[0].size:
+            raise SimulationError(f"no impact within {t_max:g} s from step-start velocity {np.round(q_dot, 6).tolist()}")
+        return sol
+
     def step(self, q_dot: np.ndarray, t_max: float = 10.0) -> tuple[float, np.ndarray, np.ndarray]:
         """From (start, q_dot) to the switching surface: (duration, q-, q_dot-).
 
@@ -64,16 +77,14 @@ class StepStartHybridSystem:
             SimulationError: the surface is not reached within t_max.
         """
         k = len(self.start)
-
-        def reach(t, y):
-            return self.guard(y[:k])
-        reach.terminal, reach.direction = True, 1.0
-        sol = solve_ivp(self.flow, (0.0, t_max), np.concatenate([self.start, q_dot]), method="DOP853",
-                        rtol=self.tolerance, atol=self.tolerance, events=reach)
-        if not sol.t_events[0].size:
-            raise SimulationError(f"no impact within {t_max:g} s from step-start velocity {np.round(q_dot, 6).tolist()}")
+        sol = self._solve(q_dot, t_max)
         y = sol.y_events[0][0]
         return float(sol.t_events[0][0]), y[:k], y[k:]
+
+    def path(self, q_dot: np.ndarray, samples: int, t_max: float = 10.0) -> np.ndarray:
+        """The states (q, q_dot) at `samples` evenly spaced times of the step from (start, q_dot)."""
+        sol = self._solve(q_dot, t_max, dense_output=True)
+        return sol.sol(np.linspace(0.0, sol.t_events[0][0], samples)).T
 
     def poincare_map(self, q_dot: np.ndarray) -> np.ndarray:
         """The restricted Poincare map: step-start velocities to those of the next step."""
@@ -342,3 +353,18 @@ class HipZeroDynamics:
         J, drift = dynamics.jacobian_and_drift(q_full, v_full, (self._hip,))
         hip = J @ a + drift
         return np.array([hip[0], -hip[1]])
+
+
+def scissor_zero_dynamics(robot, x0: float, y0: float, pitch: float, c1: float = 1.0,
+                          c2: float = 1.0) -> tuple[StepStartHybridSystem, HipZeroDynamics]:
+    """The robot's zero dynamics under the SHS controller with scissor symmetry (Example 19), torso
+    leaning `pitch`, as a step-start hybrid system in hip coordinates: steps from (-x0, y0) to the
+    circle of eq. 29 with Example 27's impact (x_dot+, y_dot+) = (c1 x_dot-, -c2 y_dot-). An SHS for
+    pitch = 0 and c1 = c2 = 1 (Proposition 20). Returns the system and its vector field's source."""
+    from controllers import CONTROLLERS  # the controllers import bipedsim modules
+
+    controller = CONTROLLERS["shs"](robot, {"x0": x0, "y0": y0, "pitch": pitch, "swing": "scissor"})
+    dynamics = HipZeroDynamics(robot, controller)
+    system = StepStartHybridSystem(dynamics.acceleration, np.array([-x0, y0]), circle_guard(x0, y0),
+                                   lambda v: np.array([c1 * v[0], -c2 * v[1]]), odd=1, tolerance=1e-9)
+    return system, dynamics

@@ -264,6 +264,7 @@ class Simulation:
             progress: called with the number of completed steps after each footstrike.
         """
         self.set_state(q0, v0, "left", "right" if pre_impact else None)
+        self.controller.reset()
         wall = time.perf_counter()
         try:
             records, fall = self._walk(steps, pre_impact, record_every, progress)
@@ -353,8 +354,10 @@ class Simulation:
             if role == "armed":
                 if swing_in_contact and (onset or clear) is not None:
                     step.peak_torque = float(peak_u.max(initial=0.0))
-                    record, hip_W, landing_speed = self._footstrike(onset or self._extrapolate_to_onset(clear, swing),
-                                                                    stance, len(records), step)
+                    onset = onset or self._extrapolate_to_onset(clear, swing)
+                    record, hip_W, landing_speed = self._footstrike(onset, stance, len(records), step)
+                    controller.on_impact(ControlInput(onset[0], *self.pin_state(onset[1].copy(), onset[2].copy(), stance),
+                                                      stance, len(records), onset[0] - step.start_time))
                     if not initial_strike:
                         records.append(record)
                         if progress:

@@ -100,6 +100,15 @@ class Controller(ABC):
     def torques(self, x: ControlInput) -> np.ndarray:
         """Actuator torques u (robot.nu,) in N m, for the relabeled robot (stance leg = 'left')."""
 
+    def reset(self) -> None:
+        """Forget what earlier steps left behind (called as a MuJoCo run starts): a run, and so each
+        evaluation of MuJoCo's return map, then depends on its initial state alone."""
+
+    def on_impact(self, x: ControlInput) -> None:
+        """Called at every footstrike with the relabeled pre-impact state (stance 'left', the landing
+        leg 'right'): the hybrid model's state at the guard, MuJoCo's at the contact onset. Unlike the
+        post-impact state of a soft impact, it is one well-defined instant on both engines."""
+
     def on_footstrike(self, x: ControlInput) -> None:
         """Called once per step with the relabeled post-impact state (e.g. to update gait parameters):
         the hybrid model's state just after the impact, MuJoCo's once the soft impact has settled."""

@@ -63,7 +63,7 @@ class HZDController(Controller):
         self.bezier = Bezier(np.array(p["bezier"]))
         self._span = p["theta_minus"] - p["theta_plus"]
         self._correction = np.zeros((2, len(indices)))  # post-impact (error, d error / ds)
-        self._s0 = 0.0  # s at the last impact: where the correction starts
+        self.reset()
 
     # ------------------------------------------------------------------------ outputs
     def phase(self, q: np.ndarray) -> float:
@@ -103,6 +103,10 @@ class HZDController(Controller):
         eps, p = self.params["epsilon"], self.params
         drift = J_y @ a0 - ddh * theta_dot**2  # L_f^2 h
         return np.linalg.solve(decoupling, -drift - p["kp"] / eps**2 * y - p["kd"] / eps * dy)
+
+    def reset(self) -> None:
+        self._correction[:] = 0.0
+        self._s0 = 0.0  # s at the last impact: where the correction starts
 
     def on_footstrike(self, x: ControlInput) -> None:
         """Deadbeat correction: the post-impact output error and its phase derivative (eq. 62)."""

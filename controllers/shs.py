@@ -25,7 +25,7 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from bipedsim.dynamics import Dynamics, FrameContact
+from bipedsim.dynamics import Dynamics, FrameContact, contact
 from bipedsim.errors import SimulationError
 from bipedsim.schema import Field
 from controllers.base import ControlInput, Controller, stance_constraints
@@ -54,7 +54,7 @@ class SHSController(Controller):
         super().__init__(robot, params)
         self.dynamics = Dynamics(robot)
         self.constraints = stance_constraints(robot)
-        self.x0 = self.params["x0"]
+        self.reset()
         names = ("pelvis_yaw", "theta_r", "theta_p", "knee_left", "knee_right", "hip_roll_left", "hip_roll_right",
                  "hip_pitch_left", "hip_pitch_right")
         self._q = {n: robot.joint_index(n, "controller (model joints)")[0] for n in names}
@@ -64,6 +64,7 @@ class SHSController(Controller):
         self._swing_foot = frame("swing foot", robot.legs["right"].frame_id)
         self._stance_foot = frame("stance foot", robot.legs["left"].frame_id)
         self.hip_point = frame("hip", robot.hip_frame_id)
+        self._landing = (contact(robot, "right"),)  # the impact of the footstrike (models/atrias8/robot.toml)
         self._mass = float(sum(i.mass for i in robot.model.inertias))
 
     def _positions(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -122,16 +123,19 @@ class SHSController(Controller):
         return R @ p, J, drift
 
     def _knee_target(self, progress: float) -> tuple[float, float, float]:
-        """q6^d and its first two derivatives in s: knee_lift sin^2(pi s / knee_straight_at) until the
-        swing leg straightens (smooth at both ends, so the knee's reference has no kinks), then 0."""
+        """q6^d and its first two derivatives in s: knee_lift sin^4(pi s / knee_straight_at) until the
+        swing leg straightens, then 0. Its value, slope and curvature vanish at both ends: a kink or a
+        step in the commanded knee acceleration would fall on a control tick, not on the crossing,
+        and make the return map rough."""
         p = self.params
         end = p["knee_straight_at"]
         if not 0.0 < progress < end:
             return 0.0, 0.0, 0.0
-        angle = 2.0 * math.pi * progress / end
-        rate = 2.0 * math.pi / end
+        rate = math.pi / end
+        sin, cos = math.sin(rate * progress), math.cos(rate * progress)
         lift = p["knee_lift"]
-        return lift * (1.0 - math.cos(angle)) / 2.0, lift * rate * math.sin(angle) / 2.0, lift * rate**2 * math.cos(angle) / 2.0
+        return (lift * sin**4, 4.0 * lift * rate * sin**3 * cos,
+                4.0 * lift * rate**2 * sin**2 * (3.0 * cos**2 - sin**2))
 
     def torques(self, x: ControlInput) -> np.ndarray:
         p = self.params
@@ -150,9 +154,15 @@ class SHSController(Controller):
         except np.linalg.LinAlgError as exc:
             raise SimulationError(f"SHS controller: singular decoupling matrix at t = {x.t:.4f} s") from exc
 
-    def on_footstrike(self, x: ControlInput) -> None:
-        """Remark 29, eq. 59: x0 from the step-start kinetic energy per unit mass."""
+    def reset(self) -> None:
+        self.x0 = self.params["x0"]  # until the first step's kinetic energy sets it (eq. 59)
+
+    def on_impact(self, x: ControlInput) -> None:
+        """Remark 29, eq. 59: the next step's x0 from its starting kinetic energy per unit mass, which
+        the rigid impact onto the landing foot gives from the pre-impact state (on the hybrid engine
+        the post-impact energy itself; MuJoCo's soft impact has no single post-impact instant)."""
         p = self.params
         if p["energy_gain"]:
-            K = 0.5 * x.v @ self.dynamics.mass_matrix(x.q) @ x.v / self._mass
+            v_plus, _ = self.dynamics.impact(x.q, x.v, self._landing)
+            K = 0.5 * v_plus @ self.dynamics.mass_matrix(x.q) @ v_plus / self._mass
             self.x0 = p["x0"] + p["energy_gain"] * (K - p["energy_reference"])

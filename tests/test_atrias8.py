@@ -13,7 +13,6 @@ import pytest
 from bipedsim import runner, shs
 from bipedsim.robot import load_robot
 from bipedsim.scenario import load_scenario
-from controllers import CONTROLLERS
 from controllers.base import ControlInput
 
 SCENARIO = Path(__file__).parent / "fixtures" / "atrias8-shs.toml"
@@ -86,11 +85,7 @@ X0, Y0 = 0.2, 0.21  # the gait of Fig. 14
 def zero_dynamics(pitch: float, c1: float = 1.0, c2: float = 1.0) -> shs.StepStartHybridSystem:
     """The zero dynamics under scissor symmetry (Example 19), torso leaning `pitch`, with Example 27's
     impact (x_dot+, y_dot+) = (c1 x_dot-, -c2 y_dot-) from (-x0, y0) on the circle of eq. 29."""
-    robot = load_robot("atrias8")
-    controller = CONTROLLERS["shs"](robot, {"x0": X0, "y0": Y0, "pitch": pitch, "swing": "scissor"})
-    dynamics = shs.HipZeroDynamics(robot, controller)
-    return shs.StepStartHybridSystem(dynamics.acceleration, np.array([-X0, Y0]), shs.circle_guard(X0, Y0),
-                                     lambda v: np.array([c1 * v[0], -c2 * v[1]]), odd=1, tolerance=1e-9)
+    return shs.scissor_zero_dynamics(load_robot("atrias8"), X0, Y0, pitch, c1, c2)[0]
 
 
 def test_the_zero_dynamics_is_symmetric_without_a_lean():
