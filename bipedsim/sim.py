@@ -429,7 +429,10 @@ class Simulation:
             mujoco.mj_step2(m, d)
             return None
         start_error = self._foot_depth(d, landing_leg) - ONSET_PENETRATION  # kinematics of mj_step1
-        if start_error >= 0:  # already in the floor: too late to align this landing
+        # Already at the onset (a pre-impact start: `set_state` put it there; whether rounding left it
+        # a hair above or below must not decide between two different first steps) or in the floor,
+        # too late to align this landing.
+        if start_error >= -ONSET_TOLERANCE:
             mujoco.mj_step2(m, d)
             return None
         mujoco.mj_getState(m, d, self._saved_state, self._state_spec)

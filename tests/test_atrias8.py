@@ -3,8 +3,6 @@ dynamics as a symmetric hybrid system (Examples 19 and 27), and its gait on the 
 real impact (Example 28). The MuJoCo scenario is not in scenarios/ yet: it does not walk 300 steps
 (models/atrias8/README.md)."""
 
-from pathlib import Path
-
 import mujoco
 import numpy as np
 import pinocchio as pin
@@ -15,12 +13,9 @@ from bipedsim.robot import load_robot
 from bipedsim.scenario import load_scenario
 from controllers.base import ControlInput
 
-SCENARIO = Path(__file__).parent / "fixtures" / "atrias8-shs.toml"
-
-
 @pytest.fixture(scope="module")
 def scenario():
-    return load_scenario(str(SCENARIO))
+    return load_scenario("atrias8-shs")
 
 
 def test_the_model_has_atrias_mass_and_com_height(scenario):

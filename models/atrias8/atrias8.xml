@@ -15,11 +15,13 @@
       <default class="visual">
         <geom contype="0" conaffinity="0" group="2" mass="0" rgba="0.75 0.75 0.8 1"/>
       </default>
-      <!-- The point foot: a 2 cm sphere at the end of the shin. The paper's model has no yaw freedom:
-           torsional friction 0.1 m (condim 4, elliptic cone, impratio 100) holds the stance foot's
-           yaw against the controller's post-impact yaw moments (README.md). Softness as models/compass. -->
+      <!-- The point foot: a 2 mm sphere whose bottom is the foot site (a sphere rolls: a 2 cm one moved
+           the contact 2 cm per radian of leg swing away from the pinned point of the controller's
+           model, and the straight stance knee hyperextended 0.012 rad). The paper's model has no yaw
+           freedom: torsional friction 0.1 m (condim 4, elliptic cone, impratio 100) holds the stance
+           foot's yaw (README.md). Softness as models/compass. -->
       <default class="foot">
-        <geom type="sphere" size="0.02" mass="0" condim="4" priority="1" friction="1 0.1 0.0001"
+        <geom type="sphere" size="0.002" mass="0" condim="4" priority="1" friction="1 0.1 0.0001"
               solref="0.004 1.2" solimp="0.8 0.95 0.005" group="3" rgba="0.9 0.3 0.2 1"/>
       </default>
     </default>
@@ -54,8 +56,8 @@
         <body name="shin_left" pos="0 0 -0.45">
           <joint name="knee_left" type="hinge" axis="0 1 0"/>
           <inertial pos="0 0 -0.225" mass="1.29" diaginertia="0.022 0.022 1e-4"/>
-          <geom name="shin_left_visual" class="visual" type="capsule" fromto="0 0 0  0 0 -0.45" size="0.015"/>
-          <geom name="foot_left_collision" class="foot" pos="0 0 -0.45"/>
+          <geom name="shin_left_visual" class="visual" type="capsule" fromto="0 0 0  0 0 -0.468" size="0.015"/>
+          <geom name="foot_left_collision" class="foot" pos="0 0 -0.468"/>
           <site name="foot_left" pos="0 0 -0.47" size="0.005"/>
         </body>
       </body>
@@ -68,8 +70,8 @@
         <body name="shin_right" pos="0 0 -0.45">
           <joint name="knee_right" type="hinge" axis="0 1 0"/>
           <inertial pos="0 0 -0.225" mass="1.29" diaginertia="0.022 0.022 1e-4"/>
-          <geom name="shin_right_visual" class="visual" type="capsule" fromto="0 0 0  0 0 -0.45" size="0.015" rgba="0.55 0.55 0.6 1"/>
-          <geom name="foot_right_collision" class="foot" pos="0 0 -0.45"/>
+          <geom name="shin_right_visual" class="visual" type="capsule" fromto="0 0 0  0 0 -0.468" size="0.015" rgba="0.55 0.55 0.6 1"/>
+          <geom name="foot_right_collision" class="foot" pos="0 0 -0.468"/>
           <site name="foot_right" pos="0 0 -0.47" size="0.005"/>
         </body>
       </body>
