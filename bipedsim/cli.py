@@ -1,5 +1,5 @@
 """The `bipedsim` command: list scenarios, run one in MuJoCo, analyze its periodic gait, draw an SHS
-walker's footprints, tabulate the symmetric hybrid systems of Razavi et al. 2017.
+walker's footprints, sweep a scenario key, tabulate the symmetric hybrid systems of Razavi et al. 2017.
 
 Exit status: 0 when the requested steps were walked (or the analysis succeeded), 1 when the walker
 fell (or Newton's method failed), 2 for bad input.
@@ -164,6 +164,37 @@ def cmd_analyze(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    """One MuJoCo run per value of a scenario key: does each walk and converge, and how fast?"""
+    import os
+
+    from bipedsim import runner
+
+    load_scenario(args.scenario, args.set)  # a bad scenario fails before any run
+    _writable("--json", args.json)
+    rows = runner.sweep(args.scenario, args.key, args.values, args.steps, args.set, args.workers or os.cpu_count() or 1)
+    _write_json(args.json, {"scenario": args.scenario, "key": args.key, "steps": args.steps, "rows": rows})
+    speeds = [r["mean_speed_mps"] for r in rows]
+    walked = all(r["steps_completed"] == args.steps and r["converged"] for r in rows)
+    trend = "not monotonic"
+    if walked and all(b > a for a, b in zip(speeds, speeds[1:])):
+        trend = "increasing"
+    elif walked and all(b < a for a, b in zip(speeds, speeds[1:])):
+        trend = "decreasing"
+    print(f"{args.scenario}: {args.key} swept, {args.steps} steps each in MuJoCo")
+    lines = [(args.key, "    steps  converged  speed (m/s)  step (m)  period (s)")]
+    for r in rows:
+        outcome = f"{r['steps_completed']:>5d}  {str(r['converged']):>9s}"
+        if r["fell"]:
+            lines.append((str(r["value"]), f"{outcome}  fell: {r['fall_reason']}"))
+        else:
+            lines.append((str(r["value"]), f"{outcome}  {r['mean_speed_mps']:11.4f}  {r['mean_step_length_m']:8.4f}"
+                                           f"  {r['mean_period_s']:10.4f}"))
+    lines.append(("mean speed", trend if walked else "not every run walked and converged"))
+    print(_table(lines))
+    return 0 if walked else 1
+
+
 def cmd_shs_table(args) -> int:
     """Example 26 (3D LIP with a force, x0 = 0.3, y0 = 0.4, omega^2 = 9): the limit cycle and eigenvalues
     of each case of the paper's Table 1, beside its Table 2."""
@@ -236,6 +267,16 @@ def build_parser() -> argparse.ArgumentParser:
     prints.add_argument("--steps", type=int, default=40, help="steps of each MuJoCo walk (default: 40)")
     prints.set_defaults(func=cmd_footprint)
 
+    sweep = sub.add_parser("sweep", help="walk a scenario once per value of one of its keys (e.g. a speed sweep)")
+    sweep.add_argument("scenario", help="scenario name (scenarios/NAME.toml) or path to a .toml file")
+    sweep.add_argument("key", help="dotted key to sweep, e.g. controller.params.pitch")
+    sweep.add_argument("values", nargs="+", help="its values (read as TOML, like --set)")
+    sweep.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override another scenario value")
+    sweep.add_argument("--steps", type=int, default=100, help="steps of each run (default: 100)")
+    sweep.add_argument("--workers", type=int, help="processes running the walks (default: one per core)")
+    sweep.add_argument("--json", metavar="FILE", help="write the rows as JSON to FILE")
+    sweep.set_defaults(func=cmd_sweep)
+
     table = sub.add_parser("shs-table", help="the symmetric-hybrid-system table of Razavi et al. 2017 (Example 26)")
     table.add_argument("--json", metavar="FILE", help="write the rows as a JSON list to FILE")
     table.set_defaults(func=cmd_shs_table)
@@ -246,6 +287,9 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if getattr(args, "steps", None) is not None and args.steps < 1:
         print("bipedsim: error: --steps: expected a positive number of steps", file=sys.stderr)
+        return 2
+    if getattr(args, "workers", None) is not None and args.workers < 1:
+        print("bipedsim: error: --workers: expected a positive number of processes", file=sys.stderr)
         return 2
     try:
         return args.func(args)

@@ -273,3 +273,32 @@ def analyze(scenario: Scenario, engine: str) -> Analysis:
                           step=scenario.jacobian_step[engine])
     step = sim.run(*sim.section_state(fp.x), 1, pre_impact=True).steps[0]
     return Analysis(engine, built, fp, step.post_impact, step.period, relabeling)
+
+
+SWEEP_KEYS = ("steps_completed", "fell", "fall_reason", "converged", "poincare_residual", "mean_speed_mps",
+              "mean_step_length_m", "mean_step_width_m", "mean_period_s", "last_pre_impact")
+"""What a sweep keeps of each run's summary."""
+
+
+def _sweep_row(name: str, overrides: list[str], key: str, value: str, steps: int) -> dict:
+    from bipedsim.scenario import load_scenario
+
+    summary = run(load_scenario(name, overrides + [f"{key}={value}"]), steps).summary()
+    return {"value": value, **{k: summary[k] for k in SWEEP_KEYS}}
+
+
+def sweep(name: str, key: str, values: list[str], steps: int, overrides: list[str] | None = None,
+          workers: int = 1) -> list[dict]:
+    """Walk scenario `name` (with `overrides`) once per value of the dotted key `key` (values as TOML
+    text, like --set), `steps` steps each, in `workers` processes. One row per value, in order."""
+    from bipedsim.scenario import load_scenario
+
+    overrides = list(overrides or [])
+    for value in values:  # bad input fails here, before any run
+        load_scenario(name, overrides + [f"{key}={value}"])
+    if workers <= 1:
+        return [_sweep_row(name, overrides, key, value, steps) for value in values]
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(workers) as pool:
+        return list(pool.map(_sweep_row, *zip(*[(name, overrides, key, value, steps) for value in values])))

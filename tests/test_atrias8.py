@@ -1,17 +1,20 @@
 """The 8-DOF ATRIAS-like biped (models/atrias8) under the SHS controller (controllers/shs.py): its zero
 dynamics as a symmetric hybrid system (Examples 19 and 27), and its gait on the hybrid engine with the
-real impact (Example 28). The MuJoCo scenario is not in scenarios/ yet: it does not walk 300 steps
-(models/atrias8/README.md)."""
+real impact (Example 28), its footprints and its speed control (Remark 31). The scenario's MuJoCo
+walk is checked with every other in test_walking.py."""
+
+import json
 
 import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from bipedsim import runner, shs
+from bipedsim import cli, runner, shs
 from bipedsim.robot import load_robot
 from bipedsim.scenario import load_scenario
 from controllers.base import ControlInput
+
 
 @pytest.fixture(scope="module")
 def scenario():
@@ -126,3 +129,37 @@ def test_asymmetries_leave_one_limit_cycle_that_five_energies_reach(shs_orbit):
           f"{np.round(np.abs(cycle.eigenvalues), 4)}; |K - K*| at steps 0 and 20: {np.round(distances, 4).tolist()}")
     assert np.abs(cycle.eigenvalues).max() < 1
     assert max(d for _, d in distances) < 0.2 * max(d for d, _ in distances)
+
+
+SWEEPS = {"controller.params.pitch": ("0.1", "0.125", "0.15", "0.175", "0.2"),
+          "controller.params.x0": ("0.14", "0.145", "0.15", "0.155", "0.16")}
+
+
+@pytest.mark.parametrize("key", SWEEPS)
+def test_lean_and_step_length_select_distinct_stable_gaits(key):
+    """Remark 31: each torso lean theta_p^d (and each x0 of eq. 59) gives its own stable limit cycle, which
+    MuJoCo walks reach within 100 steps; leaning more walks faster, longer steps (more impact loss)
+    slower (models/atrias8/README.md)."""
+    rows = runner.sweep("atrias8-shs", key, list(SWEEPS[key]), steps=100, workers=2)
+    speeds = [r["mean_speed_mps"] for r in rows]
+    print(f"{key}: {SWEEPS[key]} -> mean speeds {np.round(speeds, 4).tolist()} m/s")
+    assert all(r["steps_completed"] == 100 and r["converged"] for r in rows), [r["fall_reason"] for r in rows]
+    differences = np.diff(speeds) * (1 if key.endswith("pitch") else -1)
+    assert (differences > 0.01).all()
+
+
+def test_footprints_show_the_shs_symmetry_and_its_breaking(scenario, tmp_path):
+    """Figs. 18-19 and Remark 30 from `bipedsim footprint`: the SHS ally's steps run from (-x0, y0) to
+    (x0, y0) with its COM on average above the stance foot; the walker's COM is on average ahead of
+    it; MuJoCo walks from five kinetic energies approach one."""
+    figure, data = tmp_path / "footprint.png", tmp_path / "footprint.json"
+    assert cli.main(["footprint", "atrias8-shs", "--steps", "40", "--out", str(figure), "--json", str(data)]) == 0
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    result = json.loads(data.read_text())
+    x0, y0 = scenario.controller_params["x0"], scenario.controller_params["y0"]
+    for hip in result["shs"]["hip"]:
+        np.testing.assert_allclose([hip[0], hip[-1]], [[-x0, y0], [x0, y0]], atol=1e-6)
+    print(f"mean COM x: SHS {result['shs']['mean_com_x_m']:.5f} m, MuJoCo {result['walk']['mean_com_x_m']:.5f} m")
+    assert abs(result["shs"]["mean_com_x_m"]) < 1e-3 < result["walk"]["mean_com_x_m"]
+    energies = np.array([run["energies"] for run in result["step_start_kinetic_energy_J_per_kg"]])
+    assert np.ptp(energies[:, -1]) < 0.1 * np.ptp(energies[:, 0])

@@ -19,10 +19,11 @@
            the contact 2 cm per radian of leg swing away from the pinned point of the controller's
            model, and the straight stance knee hyperextended 0.012 rad). The paper's model has no yaw
            freedom: torsional friction 0.1 m (condim 4, elliptic cone, impratio 100) holds the stance
-           foot's yaw (README.md). Softness as models/compass. -->
+           foot's yaw (README.md). The contact is stiffer than models/compass' (solref 3 ms, critically
+           damped): its impact comes closer to the rigid one of the hybrid model (README.md). -->
       <default class="foot">
         <geom type="sphere" size="0.002" mass="0" condim="4" priority="1" friction="1 0.1 0.0001"
-              solref="0.004 1.2" solimp="0.8 0.95 0.005" group="3" rgba="0.9 0.3 0.2 1"/>
+              solref="0.003 1" solimp="0.8 0.95 0.005" group="3" rgba="0.9 0.3 0.2 1"/>
       </default>
     </default>
   </default>
