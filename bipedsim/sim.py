@@ -336,9 +336,11 @@ class Simulation:
             u = controller.torques(ControlInput(t, q, v, stance, len(records), t - step.start_time))
             ctrl[:] = mirror_u(u) if stance == "right" else u
             # Landing soon: armed, low (above the floor itself: the stance foot sinks into the soft
-            # floor) and coming down. Then every MuJoCo step is checked for alignment.
+            # floor) and coming down. Then every MuJoCo step is checked for alignment. Not a pre-impact
+            # start's first landing: `set_state` put it at its onset, and aligning it again would let
+            # rounding (a hair above or below the onset) choose between two different first steps.
             near_ground = False
-            if role == "armed":
+            if role == "armed" and not initial_strike:
                 swing_height = site_xpos[site[swing]] @ normal
                 near_ground = swing_height < NEAR_GROUND and swing_height < last_swing_height
                 last_swing_height = swing_height
@@ -429,10 +431,7 @@ class Simulation:
             mujoco.mj_step2(m, d)
             return None
         start_error = self._foot_depth(d, landing_leg) - ONSET_PENETRATION  # kinematics of mj_step1
-        # Already at the onset (a pre-impact start: `set_state` put it there; whether rounding left it
-        # a hair above or below must not decide between two different first steps) or in the floor,
-        # too late to align this landing.
-        if start_error >= -ONSET_TOLERANCE:
+        if start_error >= 0:  # already in the floor: too late to align this landing
             mujoco.mj_step2(m, d)
             return None
         mujoco.mj_getState(m, d, self._saved_state, self._state_spec)

@@ -7,15 +7,17 @@ dynamics (eq. 52: u = (A M^-1 B)^-1 (...)):
                                                                     leaning theta_p^d forward; stance knee straight)
     y2 = (x_FH + x0, y_FH + y0, q6 - q6^d)                          (eq. 58: swing-foot placement, swing knee)
 
-with x_FH, y_FH the hip's position relative to the swing foot (the swing foot lands x0 ahead of the
-hip and y0 out to its side), q6^d > 0 lifting the swing foot until the step is `knee_straight_at` done
-(the paper's first half; the swing leg then lands straight, as the stance leg stands), and the
-placement outputs converging at the rate k (y2_dot -> -k y2). With `swing = "scissor"` the swing leg
+with x_FH, y_FH the hip's position relative to the swing foot in the pelvis's heading frame (the swing
+foot lands x0 ahead of the hip and y0 out to its side; no output holds the heading, so the outputs
+turn with it), q6^d > 0 lifting the swing foot until the step is `knee_straight_at` done (the paper's
+first half; the swing leg then lands straight, as the stance leg stands), and the placement outputs
+converging at the rate k (critically damped: y2_ddot = -k^2 y2 - 2 k y2_dot). With `swing = "scissor"` the swing leg
 instead mirrors the stance leg about the vertical, y2 = (q4 + q1, q5 + q2, q6) in absolute leg angles
 (eq. 50): the outputs of Examples 19 and 27, whose zero dynamics is symmetric (Proposition 20,
 `bipedsim.shs.HipZeroDynamics`). The torso lean theta_p^d is the
 energy-injecting asymmetry; the impact loses energy. Remark 29's event-based law sets the next step's
-x0 = x0_shs + k_K (K - K_0) from the kinetic energy K at the start of each step (eq. 59).
+x0 = x0_shs + k_K (K - K_0) from the kinetic energy K at the start of each step (eq. 59), as the rigid
+impact gives it from the pre-impact state.
 """
 
 from __future__ import annotations
@@ -112,7 +114,7 @@ class SHSController(Controller):
     def _in_heading_frame(self, q, v, offset, J_offset, drift_offset):
         """A world-horizontal vector p (with dp/dt = J v, d2p/dt2 = J a + drift) in the pelvis heading
         frame, r = R(-psi) p, and the same for r: the outputs do not change when the walker turns
-        about the vertical, whose heading no output holds (MuJoCo's feet creep in yaw)."""
+        about the vertical (in world axes MuJoCo's pelvis turned 1.5 rad in 120 steps)."""
         psi, psi_dot = q[self._q["pelvis_yaw"]], v[self._v["pelvis_yaw"]]
         c, s = math.cos(psi), math.sin(psi)
         R, dR = np.array([[c, s], [-s, c]]), np.array([[-s, c], [-c, -s]])  # R(-psi), dR/dpsi

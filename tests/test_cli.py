@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 from bipedsim.cli import main
+from bipedsim.scenario import available_scenarios
 
 RUN_KEYS = {"scenario", "steps_requested", "steps_completed", "fell", "fall_reason", "converged", "period",
             "poincare_residual", "mean_speed_mps", "mean_step_length_m", "mean_step_width_m",
@@ -13,7 +14,8 @@ RUN_KEYS = {"scenario", "steps_requested", "steps_completed", "fell", "fall_reas
 
 def test_list_prints_every_scenario(capsys):
     assert main(["list"]) == 0
-    assert capsys.readouterr().out.startswith("compass-passive-slope")
+    names = [line.split()[0] for line in capsys.readouterr().out.splitlines()]
+    assert tuple(names) == available_scenarios() and "compass-passive-slope" in names
 
 
 def test_run_writes_the_json_contract(tmp_path, capsys):
