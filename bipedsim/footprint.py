@@ -18,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from bipedsim import shs
-from bipedsim.errors import InputError
+from bipedsim.errors import InputError, SimulationError
 from bipedsim.runner import Setup
 
 SHS_SPEEDS = (0.6, 0.7, 0.8, 0.9, 1.0)
@@ -113,8 +113,8 @@ def _walk(built: Setup, frame: _StanceFrame, scale: float, steps: int, record: b
     energies = [frame.kinetic_energy(*hybrid.state(s.post_impact, hybrid.first_domain))
                 for s in result.steps if np.isfinite(s.post_impact).all()]
     if result.fell:
-        raise InputError(f"{built.scenario.name}: the walk with rates x {scale:g} fell at step "
-                         f"{len(result.steps)}: {result.fall_reason}; footprints need {steps} steps")
+        raise SimulationError(f"{built.scenario.name}: the walk with rates x {scale:g} fell at step "
+                              f"{len(result.steps)}: {result.fall_reason}; footprints need {steps} steps")
     if not record:
         return energies, [], []
     samples = result.trajectory.arrays()
