@@ -16,7 +16,7 @@ from bipedsim.errors import FixedPointError, InputError
 from bipedsim.hybrid import Fall, HybridModel, build_domains, relabeling_domain
 from bipedsim.poincare import FixedPoint, find_fixed_point
 from bipedsim.robot import Robot, load_robot
-from bipedsim.scenario import Scenario
+from bipedsim.scenario import Scenario, load_scenario
 from bipedsim.sim import RunResult, Simulation, StepRecord, StopRules
 from bipedsim.terrain import Ground
 from controllers import CONTROLLERS, Controller
@@ -281,8 +281,6 @@ SWEEP_KEYS = ("steps_completed", "fell", "fall_reason", "converged", "poincare_r
 
 
 def _sweep_row(name: str, overrides: list[str], key: str, value: str, steps: int) -> dict:
-    from bipedsim.scenario import load_scenario
-
     summary = run(load_scenario(name, overrides + [f"{key}={value}"]), steps).summary()
     return {"value": value, **{k: summary[k] for k in SWEEP_KEYS}}
 
@@ -291,8 +289,6 @@ def sweep(name: str, key: str, values: list[str], steps: int, overrides: list[st
           workers: int = 1) -> list[dict]:
     """Walk scenario `name` (with `overrides`) once per value of the dotted key `key` (values as TOML
     text, like --set), `steps` steps each, in `workers` processes. One row per value, in order."""
-    from bipedsim.scenario import load_scenario
-
     overrides = list(overrides or [])
     for value in values:  # bad input fails here, before any run
         load_scenario(name, overrides + [f"{key}={value}"])
