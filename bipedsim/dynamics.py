@@ -112,6 +112,7 @@ class Dynamics:
         self.model = robot.model
         self.data = robot.model.createData()
         self.R_WG = np.eye(3) if R_WG is None else np.asarray(R_WG)
+        self.mass = float(sum(i.mass for i in robot.model.inertias))
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         M = pin.crba(self.model, self.data, q)
@@ -125,6 +126,10 @@ class Dynamics:
         """Total mechanical energy in J (potential relative to the world origin)."""
         kinetic = pin.computeKineticEnergy(self.model, self.data, q, v)
         return kinetic + pin.computePotentialEnergy(self.model, self.data, q)
+
+    def kinetic_energy_per_kg(self, q: np.ndarray, v: np.ndarray) -> float:
+        """Kinetic energy per unit of the robot's mass, J/kg (the K of Razavi et al. 2017)."""
+        return float(pin.computeKineticEnergy(self.model, self.data, q, v)) / self.mass
 
     def contact_axes(self, c: FrameContact) -> np.ndarray:
         """R_WC: the contact's axes in the world (the frame's own, or the ground's), for the

@@ -72,7 +72,6 @@ class _StanceFrame:
     def __init__(self, robot):
         self.robot, self.data = robot, robot.model.createData()
         self._yaw = robot.joint_index("pelvis_yaw", "footprint (heading)")[0]
-        self._mass = float(sum(i.mass for i in robot.model.inertias))
 
     def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         model, data = self.robot.model, self.data
@@ -83,10 +82,6 @@ class _StanceFrame:
         c, s = np.cos(q[self._yaw]), np.sin(q[self._yaw])
         to_paper = np.array([[c, s], [s, -c]])  # R(-psi), then y flipped: from the hip out to the stance foot
         return to_paper @ (hip - foot)[:2], to_paper @ (com - foot)[:2]
-
-    def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
-        """Kinetic energy per unit mass, J/kg."""
-        return 0.5 * float(v @ pin.crba(self.robot.model, self.data, q) @ v) / self._mass
 
 
 def _shs_orbits(built: Setup, frame: _StanceFrame):
@@ -110,7 +105,7 @@ def _walk(built: Setup, frame: _StanceFrame, scale: float, steps: int, record: b
     sim = built.simulation()
     result = sim.run(q, v * scale, steps, pre_impact=pre_impact, record_every=RECORD_EVERY_TICKS if record else 0)
     hybrid = built.hybrid()
-    energies = [frame.kinetic_energy(*hybrid.state(s.post_impact, hybrid.first_domain))
+    energies = [hybrid.dynamics.kinetic_energy_per_kg(*hybrid.state(s.post_impact, hybrid.first_domain))
                 for s in result.steps if np.isfinite(s.post_impact).all()]
     if result.fell:
         raise SimulationError(f"{built.scenario.name}: the walk with rates x {scale:g} fell at step "

@@ -67,7 +67,6 @@ class SHSController(Controller):
         self._stance_foot = frame("stance foot", robot.legs["left"].frame_id)
         self.hip_point = frame("hip", robot.hip_frame_id)
         self._landing = (contact(robot, "right"),)  # the impact of the footstrike (models/atrias8/robot.toml)
-        self._mass = float(sum(i.mass for i in robot.model.inertias))
 
     def _positions(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """World positions of the hip, the swing foot and the stance foot (one kinematics pass)."""
@@ -166,5 +165,5 @@ class SHSController(Controller):
         p = self.params
         if p["energy_gain"]:
             v_plus, _ = self.dynamics.impact(x.q, x.v, self._landing)
-            K = 0.5 * v_plus @ self.dynamics.mass_matrix(x.q) @ v_plus / self._mass
+            K = self.dynamics.kinetic_energy_per_kg(x.q, v_plus)
             self.x0 = p["x0"] + p["energy_gain"] * (K - p["energy_reference"])
