@@ -1,5 +1,6 @@
-"""The `bipedsim` command: list scenarios, run one in MuJoCo, analyze its periodic gait, draw an SHS
-walker's footprints, sweep a scenario key, tabulate the symmetric hybrid systems of Razavi et al. 2017.
+"""The `bipedsim` command: list scenarios, describe a robot model, run a scenario in MuJoCo, analyze its
+periodic gait, draw an SHS walker's footprints, sweep a scenario key, tabulate the symmetric hybrid
+systems of Razavi et al. 2017.
 
 Exit status: 0 when the requested steps were walked (or the analysis succeeded), 1 when the walker
 fell (or Newton's method failed), 2 for bad input.
@@ -73,6 +74,49 @@ def cmd_list(args) -> int:
     return 0
 
 
+def cmd_model(args) -> int:
+    """What a user needs to know about a robot: source, sizes, mass, contacts, domains, section, roles,
+    actuator limits and the measured MuJoCo <-> Pinocchio discrepancy."""
+    from bipedsim.model.report import describe
+    from bipedsim.model.robot import load_robot
+
+    _writable("--json", args.json)
+    info = describe(load_robot(args.name))
+    _write_json(args.json, info)
+    limits = info["actuator_limits"]
+    rows = [
+        ("source", f"{info['source']}: {info['source_file']}"),
+        ("nq, nv, nu", f"{info['nq']}, {info['nv']}, {info['nu']}"),
+        ("mass", _fmt(info["mass_kg"], "kg")),
+        ("contact points", ", ".join(f"{c['leg']} {c['name']} (site {c['site']}, sensor {c['sensor']})"
+                                     for c in info["contact_points"])),
+    ]
+    for d in info["domains"]:
+        guard = d["guard"]
+        ends = {"foot_height": lambda g: f"{g['contact_point']} reaches the ground",
+                "joint": lambda g: f"{g['joint']} reaches {g['value']:g} ({'+' if g['direction'] > 0 else '-'})",
+                "lift_off": lambda g: f"{g['contact']} lifts off"}[guard["kind"]](guard)
+        impact = "no impact" if d["impact"] is None else "impact onto " + ", ".join(d["impact"])
+        rows.append((f"domain {d['name']}", f"holds {', '.join(d['holds'])}; ends when {ends}; {impact}"
+                                            f"{'; relabels' if d['relabel'] else ''}; then {d['next']}"))
+    section = list(info["section"].items())[:len(info["section"]) // 2]
+    rows += [
+        ("section", ", ".join(f"{name} = {coordinate}" for name, coordinate in section) + " (and their rates)"),
+        ("roles", ", ".join(f"{role} = {c}" for role, c in info["roles"].items()) or "-"),
+        ("scuffing exemption", "yes (swing foot contact off until armed)" if info["scuffing_exemption"] else "no"),
+        ("actuator limits (N m)", ", ".join(f"{a} {'unlimited' if r is None else f'{r[0]:g}..{r[1]:g}'}"
+                                      for a, r in limits.items()) or "-"),
+        ("MuJoCo vs Pinocchio", f"max relative discrepancy {info['max_discrepancy']:.2g} over "
+                                f"{info['discrepancy_states']} random states ("
+                                + ", ".join(f"{k} {v:.1g}" for k, v in info["discrepancy"].items()) + ")"),
+    ]
+    if args.json:
+        rows.append(("json", args.json))
+    print(f"{info['name']}: {info['description']}")
+    print(_table(rows))
+    return 0
+
+
 def cmd_run(args) -> int:
     from bipedsim import runner
 
@@ -86,7 +130,7 @@ def cmd_run(args) -> int:
     summary = report.summary()
     _write_json(args.json, summary)
     if args.record:
-        from bipedsim.record import write_recording
+        from bipedsim.io.recording import write_recording
 
         write_recording(Path(args.record), report.setup.simulation(), report.result, scenario.name)
 
@@ -198,7 +242,7 @@ def cmd_sweep(args) -> int:
 def cmd_shs_table(args) -> int:
     """Example 26 (3D LIP with a force, x0 = 0.3, y0 = 0.4, omega^2 = 9): the limit cycle and eigenvalues
     of each case of the paper's Table 1, beside its Table 2."""
-    from bipedsim import shs
+    from bipedsim.theory import shs
 
     rows = shs.lip3d_force_table()
     _write_json(args.json, rows)
@@ -216,7 +260,8 @@ def cmd_shs_table(args) -> int:
 def cmd_footprint(args) -> int:
     """Figs. 18-19 of Razavi et al. 2017 for an SHS scenario: hip and COM paths beside the SHS ally's,
     and the step-start kinetic energies of MuJoCo walks from five energies."""
-    from bipedsim import footprint, runner
+    from bipedsim import runner
+    from bipedsim.theory import footprint
 
     scenario = load_scenario(args.scenario, args.set)
     _writable("--out", args.out)
@@ -241,6 +286,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="bipedsim", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="print every scenario with a one-line description").set_defaults(func=cmd_list)
+
+    model = sub.add_parser("model", help="describe a robot model: source, sizes, contacts, domains, section, "
+                                         "limits, MuJoCo vs Pinocchio discrepancy")
+    model.add_argument("name", help="model folder in models/")
+    model.add_argument("--json", metavar="FILE", help="write the description as JSON to FILE")
+    model.set_defaults(func=cmd_model)
 
     def scenario_args(p):
         p.add_argument("scenario", help="scenario name (scenarios/NAME.toml) or path to a .toml file")

@@ -19,3 +19,11 @@ class SimulationError(BipedsimError):
 
 class FixedPointError(BipedsimError):
     """Newton's method did not find a fixed point of a return map."""
+
+
+class Fall(BipedsimError):
+    """The walker did not reach its next event: it fell or stalled (on either engine). `time` is when, in s."""
+
+    def __init__(self, reason: str, time: float):
+        super().__init__(f"{reason} at t = {time:.3f} s")
+        self.reason, self.time = reason, time

@@ -12,17 +12,16 @@ from typing import Callable
 
 import numpy as np
 
-from bipedsim.errors import FixedPointError, InputError
-from bipedsim.hybrid import Fall, HybridModel, build_domains, relabeling_domain
-from bipedsim.poincare import FixedPoint, find_fixed_point
-from bipedsim.robot import Robot, load_robot
+from bipedsim.analysis.poincare import FixedPoint, find_fixed_point
+from bipedsim.analysis.verdict import Verdict, judge
+from bipedsim.engines.hybrid import HybridModel
+from bipedsim.engines.mujoco import RunResult, Simulation, StepRecord, StopRules
+from bipedsim.engines.mujoco.records import Event
+from bipedsim.errors import Fall, FixedPointError
+from bipedsim.model.robot import Robot, load_robot
+from bipedsim.model.terrain import Ground
 from bipedsim.scenario import Scenario, load_scenario
-from bipedsim.sim import RunResult, Simulation, StepRecord, StopRules
-from bipedsim.terrain import Ground
 from controllers import CONTROLLERS, Controller
-
-MAX_PERIOD = 4
-"""Longest gait period (in steps) the verdict looks for."""
 
 WARMUP_STEPS = 20
 """Steps walked from the scenario's initial state, on the analyzed engine, to seed Newton's method."""
@@ -41,7 +40,7 @@ class Setup:
         s = self.scenario
         return Simulation(self.robot, self.ground, self.controller, control_period=s.control_period_s,
                           timestep=s.timestep_s, stop=StopRules(s.min_hip_height_m, s.max_step_duration_s, s.max_torso_tilt_rad),
-                          align_impacts=s.align_impacts)
+                          align_impacts=s.align_impacts, section=s.section or None)
 
     def hybrid(self) -> HybridModel:
         s = self.scenario
@@ -62,35 +61,6 @@ def setup(scenario: Scenario) -> Setup:
     controller = CONTROLLERS[scenario.controller](robot, scenario.controller_params)
     ground = Ground(slope=math.radians(scenario.slope_deg), friction=scenario.friction)
     return Setup(scenario, robot, ground, controller)
-
-
-@dataclass(frozen=True)
-class Verdict:
-    """Did the walker settle on a periodic gait?
-
-    Attributes:
-        converged: the last `window` steps repeat with some period <= MAX_PERIOD to `tolerance`.
-        period: that period in steps, or None.
-        residual: last step-to-step change of the pre-impact state, max norm (NaN under 2 steps).
-    """
-
-    converged: bool
-    period: int | None
-    residual: float
-
-
-def judge(steps: list[StepRecord], fell: bool, tolerance: float, window: int) -> Verdict:
-    """Convergence on the Poincaré section: |x_{k+p} - x_k| < tolerance over the last `window` steps."""
-    X = np.array([s.pre_impact for s in steps])
-    residual = float(np.abs(X[-1] - X[-2]).max()) if len(X) >= 2 else math.nan
-    if not fell:
-        for p in range(1, MAX_PERIOD + 1):
-            if len(X) < window + p:
-                break
-            change = np.abs(X[-window:] - X[-window - p:-p]).max()
-            if change < tolerance:
-                return Verdict(True, p, residual)
-    return Verdict(False, None, residual)
 
 
 @dataclass
@@ -132,10 +102,13 @@ class RunReport:
             "max_friction_ratio": max((r.max_friction_ratio for r in steps), default=None),
             "friction_coefficient": s.friction,
             "peak_torque_Nm": max((r.peak_torque for r in steps), default=None),
+            "scuffing_exemption": self.setup.robot.scuffing_exemption,
+            "min_swing_clearance_m": _finite_or_none(min((r.swing_clearance for r in steps), default=math.nan)),
+            "swing_scuffs": sum(r.swing_scuffs for r in steps),
             "last_pre_impact": dict(zip(names, map(float, steps[-1].pre_impact))) if steps else None,
             "sim_time_s": self.result.sim_time,
             "wall_time_s": self.result.wall_time,
-            "steps": [_step_dict(r, names) for r in steps],
+            "steps": [_step_dict(r, [e for e in self.result.events if e.step == r.index], names) for r in steps],
         }
 
 
@@ -143,7 +116,12 @@ def _finite_or_none(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
-def _step_dict(r: StepRecord, names: tuple[str, ...]) -> dict:
+def _event_dict(e: Event, names: tuple[str, ...]) -> dict:
+    return {"kind": e.kind, "what": e.what, "time_s": e.time, "guard_of": e.guard_of, "scuff": e.scuff,
+            "state": dict(zip(names, map(float, e.state)))}
+
+
+def _step_dict(r: StepRecord, events: list[Event], names: tuple[str, ...]) -> dict:
     return {
         "index": r.index, "stance": r.stance, "time_s": r.time,
         "pre_impact": dict(zip(names, map(float, r.pre_impact))),
@@ -152,6 +130,8 @@ def _step_dict(r: StepRecord, names: tuple[str, ...]) -> dict:
         "speed_mps": r.speed, "min_normal_force_N": r.min_normal_force,
         "max_friction_ratio": r.max_friction_ratio, "peak_torque_Nm": r.peak_torque,
         "energy_J": r.energy, "double_support_s": _finite_or_none(r.double_support),
+        "swing_clearance_m": _finite_or_none(r.swing_clearance), "swing_scuffs": r.swing_scuffs,
+        "events": [_event_dict(e, names) for e in events],
     }
 
 
@@ -167,7 +147,7 @@ def run(scenario: Scenario, steps: int | None = None, record_every: int = 0,
 
 @dataclass
 class Analysis:
-    """A fixed point of one engine's return map on the pre-impact section."""
+    """A fixed point of one engine's return map on its section (a domain's guard: the pre-event state)."""
 
     engine: str
     setup: Setup
@@ -226,9 +206,10 @@ def difference(a: dict, b: dict) -> dict:
 
 
 def analyze(scenario: Scenario, engine: str) -> Analysis:
-    """Find the period-one gait of the scenario on `engine` ('hybrid' or 'mujoco') and linearize it.
+    """Find the period-one gait of the scenario on `engine` ('hybrid' or 'mujoco') and linearize it, on
+    the guard of the scenario's section domain (`analysis.section`; default: the footstrike).
 
-    Newton's method starts from the pre-impact state that the engine reaches in WARMUP_STEPS steps
+    Newton's method starts from the section state that the engine reaches in WARMUP_STEPS steps
     from the scenario's initial state.
 
     Raises:
@@ -258,21 +239,21 @@ def analyze(scenario: Scenario, engine: str) -> Analysis:
         return Analysis(engine, built, fp, model.post_impact(fp.x), period, model.section.name,
                         margins={k: float(m) for k, m in gait.margins.items()},
                         violations=[str(v) for v in gait.violations])
-    relabeling = relabeling_domain(build_domains(robot)).name
-    if scenario.section and scenario.section != relabeling:
-        raise InputError(f"{scenario.source}: key 'analysis.section': the MuJoCo engine's section is the "
-                         f"footstrike that ends domain '{relabeling}'; got {scenario.section!r}")
     sim = built.simulation()
     warmup = sim.run(q, v, WARMUP_STEPS, pre_impact=pre_impact)
     if warmup.fell:
         raise FixedPointError(f"the MuJoCo walker fell during the {WARMUP_STEPS} warm-up steps "
                               f"that seed Newton's method: {warmup.fall_reason}")
+    seed = [e.state for e in warmup.events if e.guard_of == sim.section.name]
+    if not seed:
+        raise FixedPointError(f"the MuJoCo walker's {WARMUP_STEPS} warm-up steps crossed no guard of the "
+                              f"section domain '{sim.section.name}'")
     # No neutral coordinates here: MuJoCo's soft footstrike loads both feet for a moment, and on a slope
     # that turns a walker with a free heading (models/compass3d_divider/README.md).
-    fp = find_fixed_point(sim.return_map, _newton_seed(robot, warmup.steps[-1].pre_impact), tol=1e-9,
-                          step=scenario.jacobian_step[engine])
-    step = sim.run(*sim.section_state(fp.x), 1, pre_impact=True).steps[0]
-    return Analysis(engine, built, fp, step.post_impact, step.period, relabeling)
+    fp = find_fixed_point(sim.return_map, _newton_seed(robot, seed[-1]), tol=1e-9, step=scenario.jacobian_step[engine])
+    _, period, result = sim.section_to_section(fp.x)
+    post_impact = result.steps[0].post_impact if sim.section.relabel else None
+    return Analysis(engine, built, fp, post_impact, period, sim.section.name)
 
 
 SWEEP_KEYS = ("steps_completed", "fell", "fall_reason", "converged", "poincare_residual", "mean_speed_mps",

@@ -15,9 +15,9 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from bipedsim import SCENARIOS_DIR
+from bipedsim.engines.mujoco.scene import control_substeps
 from bipedsim.errors import InputError
-from bipedsim.hybrid import build_domains
-from bipedsim.robot import available_robots, load_robot
+from bipedsim.model.robot import available_robots, load_robot
 from bipedsim.schema import Field, validate
 from controllers import CONTROLLERS
 
@@ -48,7 +48,7 @@ SCHEMA = {
                             doc="MuJoCo timestep in s; 0 keeps the model's own"),
         "align_impacts": Field(bool, default=True,
                                doc="retake the MuJoCo step in which a foot lands so that contact starts "
-                                   "at a fixed depth (bipedsim.sim)"),
+                                   "at a fixed depth (bipedsim.engines.mujoco.loop)"),
     },
     "stop": {
         "min_hip_height_m": Field(float, default=0.5, positive=True,
@@ -59,8 +59,8 @@ SCHEMA = {
                                     doc="the walker has fallen when its torso tilts more than this (robots with a torso)"),
     },
     "analysis": {
-        "section": Field(str, default="", doc="domain whose guard is the hybrid model's Poincare section "
-                                              "(empty: the relabeling impact, the only one MuJoCo has)"),
+        "section": Field(str, default="", doc="domain whose guard is the Poincare section on both engines "
+                                              "(empty: the relabeling domain's, the footstrike)"),
         "jacobian_step_hybrid": Field(float, default=1e-6, positive=True,
                                       doc="central-difference step of the hybrid map's Jacobian"),
         "jacobian_step_mujoco": Field(float, default=1e-5, positive=True,
@@ -186,10 +186,10 @@ def load_scenario(name: str, overrides: list[str] | None = None) -> Scenario:
                              f"(robot '{robot.name}' needs {', '.join(expected)})")
     timestep = values["sim"]["timestep_s"] or float(robot.mj_model.opt.timestep)
     period = values["sim"]["control_period_s"]
-    ratio = period / timestep
-    if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
-        raise InputError(f"{source}: key 'sim.control_period_s': expected a whole multiple of the MuJoCo "
-                         f"timestep {timestep:g} s, got {period:g} s")
+    try:
+        control_substeps(period, timestep)
+    except InputError as exc:
+        raise InputError(f"{source}: {exc}") from exc
     return Scenario(
         name=path.stem,
         source=source,
@@ -220,7 +220,7 @@ def load_scenario(name: str, overrides: list[str] | None = None) -> Scenario:
 
 def _section(name: str, robot, source: str) -> str:
     """A domain name of the robot, or '' for the default section."""
-    domains = list(build_domains(robot))
+    domains = list(robot.domains)
     if name and name not in domains:
         raise InputError(f"{source}: key 'analysis.section': expected one of {', '.join(domains)}; got {name!r}")
     return name

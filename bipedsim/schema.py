@@ -23,7 +23,7 @@ class Field:
         kind: `float`, `int`, `str`, `bool`, `list` or `dict` (free-form table of finite numbers).
         item: for lists, the kind of the items: `float` (finite numbers), `str` (names), `tuple`
             (pairs of names), `list` (lists of finite numbers) or `dict` (tables, validated by the caller);
-            for tables, `float` (finite numbers) or `object` (anything, validated by the caller).
+            for tables, `float` (finite numbers), `str` (names) or `object` (anything, validated by the caller).
         default: value used when the key is absent; omit to make the key required.
         doc: what the value means, with units.
         choices: allowed values (for strings), or a callable returning them (resolved lazily).
@@ -101,6 +101,11 @@ def _check_value(value: Any, field: Field, source: str, key: str) -> Any:
         if not isinstance(value, dict):
             raise _fail(source, key, f"expected a table, got {value!r}")
         if field.item is object:  # a free-form table, validated by whoever owns it
+            return dict(value)
+        if field.item is str:  # a table of names
+            for name, x in value.items():
+                if not isinstance(x, str):
+                    raise _fail(source, f"{key}.{name}", f"expected a name, got {x!r}")
             return dict(value)
         for name, x in value.items():
             if not _finite_number(x):

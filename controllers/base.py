@@ -2,7 +2,9 @@
 
 A controller sees a state, not a simulator (DESIGN principle 3): Pinocchio coordinates relabeled so
 that the stance leg is the model's 'left' leg (tutorial Remark 14), the physical stance leg, time and
-phase. The same object runs inside the MuJoCo loop and the idealized hybrid model.
+phase, and the active domain of the robot's domain table (`bipedsim.model.domains`), whose
+constraints are those of the dynamics a controller inverts. The same object runs inside the MuJoCo
+loop and the idealized hybrid model. Controllers import the model and dynamics layers only.
 """
 
 from __future__ import annotations
@@ -14,7 +16,8 @@ from typing import Any, ClassVar, Mapping
 import numpy as np
 
 from bipedsim.errors import InputError
-from bipedsim.robot import Robot
+from bipedsim.model.domains import Domain
+from bipedsim.model.robot import Robot
 from bipedsim.schema import Field, Schema, validate
 
 
@@ -28,6 +31,7 @@ class ControlInput:
         stance: the physical stance leg, 'left' or 'right'.
         step: index of the current step (0 for the first).
         step_time: time since the step began, s.
+        domain: the active domain (relabeled frame); its `constraints` hold in the dynamics.
     """
 
     t: float
@@ -36,15 +40,7 @@ class ControlInput:
     stance: str
     step: int
     step_time: float
-
-
-def stance_constraints(robot: Robot):
-    """The contacts and joint locks of the domain that starts a step (stance leg 'left'), for
-    controllers that compute torques from the stance-constrained dynamics."""
-    from bipedsim.hybrid import build_domains, relabeling_domain  # bipedsim.hybrid imports this module
-
-    domains = build_domains(robot)
-    return domains[relabeling_domain(domains).next].constraints
+    domain: Domain
 
 
 DAMPED_JOINT_PARAMETERS: Schema = {

@@ -9,7 +9,7 @@ post-impact state lies on the zero dynamics manifold and that manifold is hybrid
 
     u = (L_g L_f h)^-1 (-L_f^2 h - K_p / eps^2 y - K_d / eps dy/dt),
 
-with L_g L_f h and L_f^2 h from the stance-constrained Pinocchio dynamics.
+with L_g L_f h and L_f^2 h from the Pinocchio dynamics under the active domain's constraints.
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ import numpy as np
 
 from bipedsim.dynamics import Dynamics
 from bipedsim.errors import InputError, SimulationError
-from bipedsim.gait import Bezier
 from bipedsim.schema import Field
-from controllers.base import ControlInput, Controller, stance_constraints
+from controllers.base import ControlInput, Controller
+from controllers.bezier import Bezier
 
 
 class HZDController(Controller):
@@ -50,10 +50,10 @@ class HZDController(Controller):
                              f"so it takes {robot.nu} outputs; got {len(p['outputs'])}")
         if p["theta_plus"] == p["theta_minus"]:
             raise InputError("controller.params.theta_minus: must differ from theta_plus")
-        self.constraints = stance_constraints(robot)
         self.dynamics = Dynamics(robot)
         indices = [robot.joint_index(name, "controller.params.outputs") for name in p["outputs"]]
-        self._q_out = np.array([iq for iq, _ in indices])
+        self.output_q_index = np.array([iq for iq, _ in indices])
+        """q indices of the controlled joints."""
         self._H0_v = np.zeros((len(indices), robot.nv))
         self._H0_v[np.arange(len(indices)), [iv for _, iv in indices]] = 1.0
         self._c_q, self._c_v = np.zeros(robot.nq), np.zeros(robot.nv)
@@ -90,12 +90,12 @@ class HZDController(Controller):
         s = (self.phase(q) - self.params["theta_plus"]) / self._span
         h, dh, ddh = self._desired(s)
         J_y = self._H0_v - np.outer(dh, self._c_v)
-        return q[self._q_out] - h, J_y @ v, J_y, ddh
+        return q[self.output_q_index] - h, J_y @ v, J_y, ddh
 
     # ------------------------------------------------------------------------ control
     def torques(self, x: ControlInput) -> np.ndarray:
         y, dy, J_y, ddh = self.outputs(x.q, x.v)
-        a0, A = self.dynamics.acceleration_map(x.q, x.v, self.robot.B, self.constraints)
+        a0, A = self.dynamics.acceleration_map(x.q, x.v, self.robot.B, x.domain.constraints)
         decoupling = J_y @ A  # L_g L_f h
         if abs(np.linalg.det(decoupling)) < 1e-12:
             raise SimulationError(f"HZD decoupling matrix L_g L_f h is singular at t = {x.t:.4f} s")

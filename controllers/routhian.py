@@ -27,8 +27,8 @@ dy_z/dt = -epsilon y_z.
 The theta-derivatives of M_r (the Coriolis terms of D_alpha, the gradients of W_alpha and V_alpha) are
 central differences along the constrained motions. The swing foot is kept level by its ankle (its
 tilt follows a critically damped response at `level_rate`), so that it lands level. The torques then
-follow from the stance-constrained dynamics a = a0 + A u, solved for zeta_ddot and the swing foot's
-tilting acceleration together.
+follow from the dynamics under the active domain's constraints, a = a0 + A u, solved for zeta_ddot
+and the swing foot's tilting acceleration together.
 """
 
 from __future__ import annotations
@@ -36,10 +36,11 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from bipedsim.dynamics import Dynamics, FrameContact, JointLock
+from bipedsim.dynamics import Dynamics
 from bipedsim.errors import InputError, ModelError, SimulationError
+from bipedsim.model.constraints import Constraint, FrameContact, JointLock
 from bipedsim.schema import Field
-from controllers.base import ControlInput, Controller, stance_constraints
+from controllers.base import ControlInput, Controller
 from controllers.symmetry import rotated_gravity
 
 _DERIVATIVE_STEP = 1e-5  # rad, for the central differences of M_r along the shape coordinates
@@ -63,13 +64,12 @@ class RouthianController(Controller):
     def __init__(self, robot, params):
         super().__init__(robot, params)
         self.dynamics = Dynamics(robot)
-        self.constraints = stance_constraints(robot)
         swing = robot.legs["right"]
         if not len(swing.ankle_q):
             raise InputError(f"controller 'routhian': robot '{robot.name}' names no ankle_joints for its feet "
                              "(robot.toml, legs.<leg>.ankle_joints): the swing foot must be kept level")
         # The swing ankle held, for the minimal coordinates; the swing foot's tilt, for its levelling.
-        self.basis_constraints = self.constraints + tuple(JointLock(f"swing ankle {i}", int(i)) for i in swing.ankle_v)
+        self._swing_ankle_locks = tuple(JointLock(f"swing ankle {i}", int(i)) for i in swing.ankle_v)
         self.swing_tilt = (FrameContact(label="swing foot tilt", kind="flat", frame_id=swing.frame_id,
                                         rows=(3, 4), local_axes=False),)
         self.gravity_local = rotated_gravity(robot.model, self.params["slope_deg"])
@@ -87,7 +87,7 @@ class RouthianController(Controller):
         # Full actuation in single support: the actuators set every minimal coordinate's acceleration
         # and the swing foot's tilt.
         q0 = robot.level_feet(pin.neutral(robot.model))
-        _, A = self.dynamics.acceleration_map(q0, np.zeros(robot.nv), robot.B, self.constraints)
+        _, A = self.dynamics.acceleration_map(q0, np.zeros(robot.nv), robot.B, robot.first_domain.constraints)
         drive = self._task_rows(q0, A)
         if drive.shape[0] != drive.shape[1] or np.linalg.matrix_rank(drive) < drive.shape[0]:
             raise InputError(f"controller 'routhian': robot '{robot.name}' is not fully actuated in single support "
@@ -95,17 +95,21 @@ class RouthianController(Controller):
                              "swing foot's two tilts)")
 
     # ------------------------------------------------------------------ the reduced robot
-    def reduced_inertia(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """M_r(q) = N' M N and the basis N of the constrained velocities (swing ankle held)."""
-        N = self.dynamics.velocity_basis(q, self.basis_constraints, self.independent)
+    def reduced_inertia(self, q: np.ndarray, constraints: tuple[Constraint, ...] | None = None
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """M_r(q) = N' M N and the basis N of the velocities that the domain's constraints (default: the
+        robot's first domain, the single support the reduction is built on) and the held swing ankle allow."""
+        held = (self.robot.first_domain.constraints if constraints is None else constraints) + self._swing_ankle_locks
+        N = self.dynamics.velocity_basis(q, held, self.independent)
         return N.T @ self.dynamics.mass_matrix(q) @ N, N
 
-    def reduced_inertia_derivatives(self, q: np.ndarray, N: np.ndarray) -> np.ndarray:
+    def reduced_inertia_derivatives(self, q: np.ndarray, N: np.ndarray,
+                                    constraints: tuple[Constraint, ...] | None = None) -> np.ndarray:
         """dM_r / dtheta_k for each shape coordinate k (len(shape) x n x n), by central differences
         along the constrained motions N e_k."""
         model, h = self.robot.model, _DERIVATIVE_STEP
-        return np.array([(self.reduced_inertia(pin.integrate(model, q, h * N[:, k]))[0]
-                          - self.reduced_inertia(pin.integrate(model, q, -h * N[:, k]))[0]) / (2 * h)
+        return np.array([(self.reduced_inertia(pin.integrate(model, q, h * N[:, k]), constraints)[0]
+                          - self.reduced_inertia(pin.integrate(model, q, -h * N[:, k]), constraints)[0]) / (2 * h)
                          for k in self.shape])
 
     def fct_gravity(self, q: np.ndarray, N: np.ndarray) -> np.ndarray:
@@ -115,20 +119,20 @@ class RouthianController(Controller):
         self._shaped.gravity.linear = self._data.oMi[self._sagittal_joint].rotation @ self.gravity_local
         return (N.T @ pin.computeGeneralizedGravity(self._shaped, self._shaped_data, q))[self.shape]
 
-    def surface_output(self, q: np.ndarray, v: np.ndarray) -> float:
+    def surface_output(self, q: np.ndarray, v: np.ndarray, constraints: tuple[Constraint, ...] | None = None) -> float:
         """y_z of eq. 84, rad/s: zero on the surface where the reduction holds."""
-        M_r, _ = self.reduced_inertia(q)
+        M_r, _ = self.reduced_inertia(q, constraints)
         zeta_dot = v[self.independent]
         D_phi, D_pt = M_r[self.roll, self.roll], M_r[self.roll, self.shape]
         return float(zeta_dot[self.roll] + (self.params["alpha"] * q[self._roll_q] + D_pt @ zeta_dot[self.shape]) / D_phi)
 
     # ------------------------------------------------------------------ the feedback
-    def shaped_acceleration(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """zeta_ddot of the closed loop: the Euler-Lagrange equations of L_alpha (eq. 83) with the
-        eq. 86 correction on phi_ddot."""
+    def shaped_acceleration(self, q: np.ndarray, v: np.ndarray, constraints: tuple[Constraint, ...]) -> np.ndarray:
+        """zeta_ddot of the closed loop under the domain's constraints: the Euler-Lagrange equations of
+        L_alpha (eq. 83) with the eq. 86 correction on phi_ddot."""
         alpha, r, s = self.params["alpha"], self.roll, self.shape
-        M_r, N = self.reduced_inertia(q)
-        dM = self.reduced_inertia_derivatives(q, N)  # (k, n, n)
+        M_r, N = self.reduced_inertia(q, constraints)
+        dM = self.reduced_inertia_derivatives(q, N, constraints)  # (k, n, n)
         phi = q[self._roll_q]
         zeta_dot = v[self.independent]
         phi_dot, theta_dot = zeta_dot[r], zeta_dot[s]
@@ -179,10 +183,11 @@ class RouthianController(Controller):
 
     def torques(self, x: ControlInput) -> np.ndarray:
         robot, idx = self.robot, self.independent
-        a0, A = self.dynamics.acceleration_map(x.q, x.v, robot.B, self.constraints)
+        a0, A = self.dynamics.acceleration_map(x.q, x.v, robot.B, x.domain.constraints)
         J_tilt, drift, tilt_target = self.swing_tilt_acceleration(x.q, x.v)
         drive = np.vstack([A[idx], J_tilt @ A])
-        target = np.concatenate([self.shaped_acceleration(x.q, x.v) - a0[idx], tilt_target - J_tilt @ a0 - drift])
+        target = np.concatenate([self.shaped_acceleration(x.q, x.v, x.domain.constraints) - a0[idx],
+                                 tilt_target - J_tilt @ a0 - drift])
         try:
             return np.linalg.solve(drive, target)
         except np.linalg.LinAlgError as exc:

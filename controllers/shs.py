@@ -1,7 +1,7 @@
 """Symmetric-hybrid-system walking with asymmetries (Razavi et al. 2017, Examples 27-28, Remark 29).
 
-Six outputs, driven to zero by input-output linearization from the stance-constrained Pinocchio
-dynamics (eq. 52: u = (A M^-1 B)^-1 (...)):
+Six outputs, driven to zero by input-output linearization from the Pinocchio dynamics under the
+active domain's constraints (eq. 52: u = (A M^-1 B)^-1 (...)):
 
     y1 = (theta_r, theta_p - theta_p^d, q3)                        (eqs. 48-49: torso upright in roll,
                                                                     leaning theta_p^d forward; stance knee straight)
@@ -9,15 +9,18 @@ dynamics (eq. 52: u = (A M^-1 B)^-1 (...)):
 
 with x_FH, y_FH the hip's position relative to the swing foot in the pelvis's heading frame (the swing
 foot lands x0 ahead of the hip and y0 out to its side; no output holds the heading, so the outputs
-turn with it), q6^d > 0 lifting the swing foot until the step is `knee_straight_at` done (the paper's
+turn with it), q6^d > 0 bending the swing knee until the step is `knee_straight_at` done (the paper's
 first half; the swing leg then lands straight, as the stance leg stands), and the placement outputs
 converging at the rate k (critically damped: y2_ddot = -k^2 y2 - 2 k y2_dot). With `swing = "scissor"` the swing leg
 instead mirrors the stance leg about the vertical, y2 = (q4 + q1, q5 + q2, q6) in absolute leg angles
 (eq. 50): the outputs of Examples 19 and 27, whose zero dynamics is symmetric (Proposition 20,
-`bipedsim.shs.HipZeroDynamics`). The torso lean theta_p^d is the
-energy-injecting asymmetry; the impact loses energy. Remark 29's event-based law sets the next step's
+`bipedsim.theory.shs.HipZeroDynamics`). The torso lean theta_p^d is the energy-injecting asymmetry;
+the impact loses energy. Remark 29's event-based law sets the next step's
 x0 = x0_shs + k_K (K - K_0) from the kinetic energy K at the start of each step (eq. 59), as the rigid
 impact gives it from the pre-impact state.
+
+The coordinates come from the robot's roles (robot.toml): `heading`, `torso_roll`, `torso_pitch`, and
+per leg `hip_roll`, `hip_pitch` and `knee` (joints or floating-base coordinates).
 """
 
 from __future__ import annotations
@@ -27,10 +30,11 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from bipedsim.dynamics import Dynamics, FrameContact, contact
+from bipedsim.dynamics import Dynamics
 from bipedsim.errors import SimulationError
+from bipedsim.model.constraints import FrameContact
 from bipedsim.schema import Field
-from controllers.base import ControlInput, Controller, stance_constraints
+from controllers.base import ControlInput, Controller
 
 
 class SHSController(Controller):
@@ -55,18 +59,19 @@ class SHSController(Controller):
     def __init__(self, robot, params):
         super().__init__(robot, params)
         self.dynamics = Dynamics(robot)
-        self.constraints = stance_constraints(robot)
         self.reset()
-        names = ("pelvis_yaw", "theta_r", "theta_p", "knee_left", "knee_right", "hip_roll_left", "hip_roll_right",
-                 "hip_pitch_left", "hip_pitch_right")
-        self._q = {n: robot.joint_index(n, "controller (model joints)")[0] for n in names}
-        self._v = {n: robot.joint_index(n, "controller (model joints)")[1] for n in names}
+        user = "controller 'shs'"
+        self.heading = robot.role("heading", user)
+        self.torso_roll, self.torso_pitch = robot.role("torso_roll", user), robot.role("torso_pitch", user)
+        self.hip_roll = {leg: robot.role("hip_roll", user, leg) for leg in ("left", "right")}
+        self.hip_pitch = {leg: robot.role("hip_pitch", user, leg) for leg in ("left", "right")}
+        self.knee = {leg: robot.role("knee", user, leg) for leg in ("left", "right")}
         frame = lambda label, frame_id: FrameContact(label=label, kind="point", frame_id=frame_id, rows=(0, 1),
                                                      local_axes=False)
         self._swing_foot = frame("swing foot", robot.legs["right"].frame_id)
         self._stance_foot = frame("stance foot", robot.legs["left"].frame_id)
         self.hip_point = frame("hip", robot.hip_frame_id)
-        self._landing = (contact(robot, "right"),)  # the impact of the footstrike (models/atrias8/robot.toml)
+        self._landing = robot.relabeling_domain.impact  # the footstrike's impact
 
     def _positions(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """World positions of the hip, the swing foot and the stance foot (one kinematics pass)."""
@@ -79,20 +84,19 @@ class SHSController(Controller):
         """(y, dy/dt, J, drift) with dy/dt = J v and d2y/dt2 = J a + drift, for the six outputs."""
         p, nv = self.params, self.robot.nv
         J = np.zeros((6, nv))
-        for row, name in enumerate(("theta_r", "theta_p", "knee_left")):
-            J[row, self._v[name]] = 1.0
-        J[5, self._v["knee_right"]] = 1.0
         drift = np.zeros(6)
-        posture = [q[self._q["theta_r"]], q[self._q["theta_p"]] - p["pitch"], q[self._q["knee_left"]]]
+        for row, c in ((0, self.torso_roll), (1, self.torso_pitch), (2, self.knee["left"]), (5, self.knee["right"])):
+            J[row], drift[row] = c.jacobian(q), c.drift(q, v)
+        posture = [self.torso_roll.value(q), self.torso_pitch.value(q) - p["pitch"], self.knee["left"].value(q)]
         if p["swing"] == "scissor":
             # Absolute leg angles (torso angle + hip angle) mirrored about the vertical (eq. 50).
-            qi, vi = self._q, self._v
-            J[3, [vi["hip_pitch_left"], vi["hip_pitch_right"], vi["theta_p"]]] = (1.0, 1.0, 2.0)
-            J[4, [vi["hip_roll_left"], vi["hip_roll_right"], vi["theta_r"]]] = (1.0, 1.0, 2.0)
-            y = np.array(posture + [q[qi["hip_pitch_left"]] + q[qi["hip_pitch_right"]] + 2 * q[qi["theta_p"]],
-                                    q[qi["hip_roll_left"]] + q[qi["hip_roll_right"]] + 2 * q[qi["theta_r"]],
-                                    q[qi["knee_right"]]])
-            return y, J @ v, J, drift
+            y = [0.0, 0.0]
+            for row, (hip, torso) in enumerate(((self.hip_pitch, self.torso_pitch), (self.hip_roll, self.torso_roll))):
+                parts = (hip["left"], hip["right"], torso)
+                J[3 + row] = sum(w * c.jacobian(q) for w, c in zip((1.0, 1.0, 2.0), parts))
+                drift[3 + row] = sum(w * c.drift(q, v) for w, c in zip((1.0, 1.0, 2.0), parts))
+                y[row] = hip["left"].value(q) + hip["right"].value(q) + 2 * torso.value(q)
+            return np.array(posture + y + [self.knee["right"].value(q)]), J @ v, J, drift
         # Hip minus swing foot and hip minus stance foot, horizontal, in the pelvis heading frame.
         frames = (self.hip_point, self._swing_foot, self._stance_foot)
         J_points, drift_points = self.dynamics.jacobian_and_drift(q, v, frames)
@@ -105,29 +109,30 @@ class SHSController(Controller):
         knee_target, slope, curvature = self._knee_target((stance_offset[0] + self.x0) / (2.0 * self.x0))
         ds_dq, ds_drift = J_stance[0] / (2.0 * self.x0), drift_stance[0] / (2.0 * self.x0)
         J[5] -= slope * ds_dq
-        drift[5] = -slope * ds_drift - curvature * (ds_dq @ v) ** 2
+        drift[5] += -slope * ds_drift - curvature * (ds_dq @ v) ** 2
         y = np.array(posture + [swing_offset[0] + self.x0, swing_offset[1] - self.params["y0"],
-                                q[self._q["knee_right"]] - knee_target])
+                                self.knee["right"].value(q) - knee_target])
         return y, J @ v, J, drift
 
     def _in_heading_frame(self, q, v, offset, J_offset, drift_offset):
         """A world-horizontal vector p (with dp/dt = J v, d2p/dt2 = J a + drift) in the pelvis heading
         frame, r = R(-psi) p, and the same for r: the outputs do not change when the walker turns
         about the vertical (in world axes MuJoCo's pelvis turned 1.5 rad in 120 steps)."""
-        psi, psi_dot = q[self._q["pelvis_yaw"]], v[self._v["pelvis_yaw"]]
+        psi, psi_dot = self.heading.value(q), self.heading.rate(q, v)
         c, s = math.cos(psi), math.sin(psi)
         R, dR = np.array([[c, s], [-s, c]]), np.array([[-s, c], [-c, -s]])  # R(-psi), dR/dpsi
         p, p_dot = offset[:2], J_offset @ v
-        J = R @ J_offset
-        J[:, self._v["pelvis_yaw"]] += dR @ p
-        drift = R @ drift_offset + 2.0 * psi_dot * dR @ p_dot - psi_dot**2 * R @ p
+        J = R @ J_offset + np.outer(dR @ p, self.heading.jacobian(q))
+        drift = (R @ drift_offset + 2.0 * psi_dot * dR @ p_dot - psi_dot**2 * R @ p
+                 + dR @ p * self.heading.drift(q, v))
         return R @ p, J, drift
 
     def _knee_target(self, progress: float) -> tuple[float, float, float]:
-        """q6^d and its first two derivatives in s: knee_lift sin^4(pi s / knee_straight_at) until the
+        """q6^d and its first two derivatives in s: knee_lift sin^3(pi s / knee_straight_at) until the
         swing leg straightens, then 0. Its value, slope and curvature vanish at both ends: a kink or a
         step in the commanded knee acceleration would fall on a control tick, not on the crossing,
-        and make the return map rough."""
+        and make the return map rough. (sin^4 bent the knee too late: the rear foot, swung forward
+        straight, dipped 0.5 mm below the ground at 15 % of the step on the rigid model.)"""
         p = self.params
         end = p["knee_straight_at"]
         if not 0.0 < progress < end:
@@ -135,8 +140,8 @@ class SHSController(Controller):
         rate = math.pi / end
         sin, cos = math.sin(rate * progress), math.cos(rate * progress)
         lift = p["knee_lift"]
-        return (lift * sin**4, 4.0 * lift * rate * sin**3 * cos,
-                4.0 * lift * rate**2 * sin**2 * (3.0 * cos**2 - sin**2))
+        return (lift * sin**3, 3.0 * lift * rate * sin**2 * cos,
+                3.0 * lift * rate**2 * sin * (2.0 * cos**2 - sin**2))
 
     def torques(self, x: ControlInput) -> np.ndarray:
         p = self.params
@@ -148,7 +153,7 @@ class SHSController(Controller):
             # at -k keeps the swing foot's start after the impact gentle (a pole at -2 omega asked
             # the hips for 250 N m there).
             target[3:5] = -(k**2) * y[3:5] - 2.0 * k * dy[3:5]
-        a0, A = self.dynamics.acceleration_map(x.q, x.v, self.robot.B, self.constraints)
+        a0, A = self.dynamics.acceleration_map(x.q, x.v, self.robot.B, x.domain.constraints)
         decoupling = J @ A
         try:
             return np.linalg.solve(decoupling, target - J @ a0 - drift)

@@ -5,9 +5,9 @@ gravity rotated by gamma about the lateral axis (tilted toward the walking direc
 on a ground of slope beta moves as the passive robot on a slope of beta + gamma: its gait on flat
 ground is the passive gait on gamma, rotated by gamma.
 
-K_gamma acts through the actuators; the stance contact absorbs the components along the directions
-it holds, so u solves B u + J' d_lambda = G(q) - G_gamma(q), a square system: single support must be
-fully actuated (checked when the controller is built). Joints listed in `damped_joints` (a light
+K_gamma acts through the actuators; the active domain's contacts absorb the components along the
+directions they hold, so u solves B u + J' d_lambda = G(q) - G_gamma(q), a square system: single
+support must be fully actuated (checked when the controller is built). Joints listed in `damped_joints` (a light
 swing foot's ankle, locked in the hybrid model) get a PD law instead.
 """
 
@@ -21,7 +21,7 @@ import pinocchio as pin
 from bipedsim.dynamics import Dynamics
 from bipedsim.errors import InputError, SimulationError
 from bipedsim.schema import Field
-from controllers.base import DAMPED_JOINT_PARAMETERS, ControlInput, Controller, DampedJoints, stance_constraints
+from controllers.base import DAMPED_JOINT_PARAMETERS, ControlInput, Controller, DampedJoints
 
 
 def rotated_gravity(model: pin.Model, slope_deg: float) -> np.ndarray:
@@ -45,13 +45,12 @@ class SymmetryController(Controller):
         self._rotated = pin.Model(robot.model)
         self._rotated.gravity.linear = rotated_gravity(robot.model, self.params["slope_deg"])
         self._data, self._rotated_data = robot.model.createData(), self._rotated.createData()
-        self.constraints = stance_constraints(robot)
         self.dynamics = Dynamics(robot)
         self.damped = DampedJoints(robot, self.params)
         self._shaping = self.damped.others
         # Full actuation in single support: the shaping actuators and the stance constraints span
         # every generalized direction (checked at the neutral configuration).
-        J = self.dynamics.constraint_jacobian(pin.neutral(robot.model), self.constraints)
+        J = self.dynamics.constraint_jacobian(pin.neutral(robot.model), robot.first_domain.constraints)
         A = np.hstack([robot.B[:, self._shaping], J.T])
         if A.shape[0] != A.shape[1] or np.linalg.matrix_rank(A) < A.shape[0]:
             raise InputError(f"controller 'symmetry': robot '{robot.name}' is not fully actuated in single "
@@ -65,7 +64,7 @@ class SymmetryController(Controller):
 
     def torques(self, x: ControlInput) -> np.ndarray:
         target = self.shaping_force(x.q)
-        J = self.dynamics.constraint_jacobian(x.q, self.constraints)
+        J = self.dynamics.constraint_jacobian(x.q, x.domain.constraints)
         try:
             solution = np.linalg.solve(np.hstack([self.robot.B[:, self._shaping], J.T]), target)
         except np.linalg.LinAlgError as exc:

@@ -1,10 +1,14 @@
-"""Shared fixtures: every model folder in models/ plus the free-floating test biped."""
+"""Shared fixtures: every model folder in models/ plus the free-floating test biped, and the analyses
+and walks that several test files need, computed once per session."""
 
+from functools import cache
 from pathlib import Path
 
 import pytest
 
-from bipedsim.robot import Robot, available_robots, load_robot
+from bipedsim import runner
+from bipedsim.model.robot import Robot, available_robots, load_robot
+from bipedsim.scenario import load_scenario
 
 FIXTURES = Path(__file__).parent / "fixtures"
 
@@ -22,3 +26,15 @@ def any_robot(request) -> Robot:
 @pytest.fixture
 def compass() -> Robot:
     return load_robot("compass")
+
+
+@cache
+def analysis(scenario: str, engine: str) -> runner.Analysis:
+    """`bipedsim analyze SCENARIO --engine ENGINE`, once per session."""
+    return runner.analyze(load_scenario(scenario), engine)
+
+
+@cache
+def walk(scenario: str) -> runner.RunReport:
+    """`bipedsim run SCENARIO` (all its steps), once per session."""
+    return runner.run(load_scenario(scenario))

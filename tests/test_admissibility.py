@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from bipedsim.admissibility import lock_checks, wrench_checks
-from bipedsim.dynamics import FrameContact, JointLock
-from bipedsim.hybrid import HybridModel
-from bipedsim.terrain import Ground
+from bipedsim.dynamics.admissibility import lock_checks, wrench_checks
+from bipedsim.model.constraints import FrameContact, JointLock
+from bipedsim.engines.hybrid import HybridModel
+from bipedsim.model.terrain import Ground
 from controllers import CONTROLLERS
 
 SOLE = FrameContact(label="left flat", kind="flat", frame_id=0, rows=(0, 1, 2, 3, 4, 5), local_axes=True,

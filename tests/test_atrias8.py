@@ -10,9 +10,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from bipedsim import cli, runner, shs
-from bipedsim.robot import load_robot
+from bipedsim import cli, runner
+from bipedsim.theory import shs
+from bipedsim.model.robot import load_robot
 from bipedsim.scenario import load_scenario
+from conftest import analysis
 from controllers.base import ControlInput
 
 
@@ -36,8 +38,9 @@ def test_input_output_linearization_imposes_the_output_dynamics(scenario):
     built = runner.setup(scenario)
     q, v, _ = built.initial_state()
     controller, dynamics = built.controller, built.controller.dynamics
-    u = controller.torques(ControlInput(0.0, q, v, "left", 0, 0.0))
-    a, _ = dynamics.constrained_acceleration(q, v, built.robot.B @ u, controller.constraints)
+    domain = built.robot.first_domain
+    u = controller.torques(ControlInput(0.0, q, v, "left", 0, 0.0, domain))
+    a, _ = dynamics.constrained_acceleration(q, v, built.robot.B @ u, domain.constraints)
     y, dy, J, drift = controller.outputs(q, v)
     p = controller.params
     w, k = p["omega"], p["k"]
@@ -53,7 +56,7 @@ def test_output_jacobian_and_drift_are_the_outputs_derivatives(scenario, progres
     built = runner.setup(scenario)
     q, v, _ = built.initial_state()
     controller, robot = built.controller, built.robot
-    yaw_q, yaw_v = robot.joint_index("pelvis_yaw", "test")
+    yaw_q, yaw_v = controller.heading.q_index, controller.heading.v_index
     q, v = q.copy(), v.copy()
     q[yaw_q], v[yaw_v] = 0.4, 0.7
     # The step's progress s = (d + x0) / (2 x0) from the hip's lead d on the stance foot (-x0 here).
@@ -70,10 +73,12 @@ def test_output_jacobian_and_drift_are_the_outputs_derivatives(scenario, progres
 def test_the_hybrid_gait_is_stable_and_admissible(scenario):
     """With the torso leaning 0.15 rad forward and the rigid impact the hybrid model has an isolated,
     exponentially stable limit cycle (the asymmetries of sec. 4 turn the SHS's neutral energy stable)."""
-    analysis = runner.analyze(scenario, "hybrid")
-    magnitudes = np.abs(analysis.fixed_point.eigenvalues)
-    print(f"period {analysis.period:.4f} s, |eigenvalues| {np.round(magnitudes[:6], 4)}")
-    assert analysis.fixed_point.max_abs_eigenvalue < 1 and analysis.violations == []
+    result = analysis("atrias8-shs", "hybrid")
+    magnitudes = np.abs(result.fixed_point.eigenvalues)
+    clearance = result.margins["right foot: swing-foot clearance (eq. 28)"]
+    print(f"period {result.period:.4f} s, |eigenvalues| {np.round(magnitudes[:6], 4)}, swing clearance "
+          f"{1000 * clearance:.3f} mm")
+    assert result.fixed_point.max_abs_eigenvalue < 1 and result.violations == [] and clearance > 0
     assert magnitudes[0] > 0.5  # the slow modes of the zero dynamics; the outputs' modes are fast
 
 

@@ -5,11 +5,14 @@ import subprocess
 import sys
 
 from bipedsim.cli import main
+from bipedsim.model.robot import available_robots
 from bipedsim.scenario import available_scenarios
 
 RUN_KEYS = {"scenario", "steps_requested", "steps_completed", "fell", "fall_reason", "converged", "period",
             "poincare_residual", "mean_speed_mps", "mean_step_length_m", "mean_step_width_m",
-            "min_normal_force_N", "max_friction_ratio", "sim_time_s", "wall_time_s"}
+            "min_normal_force_N", "max_friction_ratio", "sim_time_s", "wall_time_s", "min_swing_clearance_m",
+            "swing_scuffs", "scuffing_exemption"}
+MODEL_KEYS = {"name", "source", "nq", "nv", "nu", "mass_kg", "domains", "section", "actuator_limits", "max_discrepancy"}
 
 
 def test_list_prints_every_scenario(capsys):
@@ -26,6 +29,10 @@ def test_run_writes_the_json_contract(tmp_path, capsys):
     assert summary["steps_completed"] == summary["steps_requested"] == 4 and summary["fell"] is False
     assert 0.5 < summary["mean_step_length_m"] < 0.6 and summary["converged"] is False  # 4 steps < window
     assert "walked 4 steps" in capsys.readouterr().out
+    step = summary["steps"][1]
+    assert step["swing_scuffs"] == 0 and step["swing_clearance_m"] < 0  # the compass's exemption
+    assert [(e["kind"], e["what"]) for e in step["events"]] == [("lift_off", "left foot"), ("onset", "left foot")]
+    assert step["events"][1]["state"] == step["pre_impact"] and step["events"][1]["guard_of"] == "single_support"
 
 
 def test_a_fall_exits_1_with_reason_and_step(tmp_path, capsys):
@@ -84,3 +91,22 @@ def test_unwritable_output_exits_2_before_running(capsys):
 def test_passive_controller_takes_no_parameters(capsys):
     assert main(["run", "compass-passive-slope", "--set", "controller.params.gain=1"]) == 2
     assert "key 'controller.params.gain': unknown key; this table takes no keys" in capsys.readouterr().err
+
+
+def test_model_describes_every_robot_and_writes_the_json_contract(tmp_path, capsys):
+    """`bipedsim model NAME --json F` for every model folder: its source, sizes, mass, domains, section,
+    limits and the measured MuJoCo <-> Pinocchio discrepancy (Bolt: from its URDF, 12 DOF, 1.25 kg)."""
+    for name in available_robots():
+        out = tmp_path / f"{name}.json"
+        assert main(["model", name, "--json", str(out)]) == 0
+        info = json.loads(out.read_text())
+        assert MODEL_KEYS <= set(info) and info["name"] == name and info["max_discrepancy"] < 1e-8
+        assert info["nu"] == len(info["actuator_limits"]) and info["domains"][0]["holds"]
+    bolt = json.loads((tmp_path / "bolt.json").read_text())
+    assert (bolt["source"], bolt["nv"]) == ("urdf", 12) and abs(bolt["mass_kg"] - 1.25) < 0.01
+    assert bolt["section"]["roll"] == "base.roll" and "MuJoCo vs Pinocchio" in capsys.readouterr().out
+
+
+def test_model_of_an_unknown_robot_exits_2(capsys):
+    assert main(["model", "bolts"]) == 2
+    assert "unknown robot 'bolts'; known robots: atrias8, bolt" in capsys.readouterr().err

@@ -10,12 +10,12 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from bipedsim import runner
-from bipedsim.divider import DividerParameters, ReducedDivider
-from bipedsim.hybrid import HybridModel, constrained_state
-from bipedsim.poincare import find_fixed_point
-from bipedsim.robot import load_robot
+from bipedsim.theory.divider import DividerParameters, ReducedDivider
+from bipedsim.engines.hybrid import HybridModel
+from bipedsim.analysis.poincare import find_fixed_point
+from bipedsim.model.robot import load_robot
 from bipedsim.scenario import load_scenario
-from bipedsim.terrain import Ground
+from bipedsim.model.terrain import Ground
 from controllers import CONTROLLERS
 
 PAPER_INITIAL_CONDITION = np.array([-0.3771, 0.2061, 0.15897, -1.0667])  # (theta_ns, theta_s, rates), sec. 4
@@ -55,7 +55,7 @@ def test_the_3d_model_is_the_constrained_lagrangian(divider):
     p = reduced.params
     for theta in ([-0.3, 0.2], [0.25, -0.1], [0.05, 0.4]):
         x = np.array([0.0, theta[1], theta[0], 0.0, 0.0, 0.0])
-        q, _ = constrained_state(robot, model.dynamics, model.first_domain.constraints, x)
+        q, _ = model.dynamics.section_state(x, model.first_domain.constraints)
         N = model.dynamics.velocity_basis(q, model.first_domain.constraints, robot.section_velocity_index)
         inertia = N.T @ model.dynamics.mass_matrix(q) @ N
         coupling = -p.m * p.a**2 * p.beta * (1 + p.beta) * math.cos(theta[0] - theta[1])
@@ -72,8 +72,7 @@ def test_reduced_solutions_are_3d_solutions(divider, c):
     matter: theta differs from the c = 0 motion."""
     robot, model = divider
     reduced = ReducedDivider(DividerParameters.of_paper_search(c))
-    q, v = constrained_state(robot, model.dynamics, model.first_domain.constraints,
-                             ours(GAIT, 0.0, reduced.phi_rate(GAIT[:2])))
+    q, v = model.dynamics.section_state(ours(GAIT, 0.0, reduced.phi_rate(GAIT[:2])), model.first_domain.constraints)
     walk3d = solve_ivp(model.flow, (0.0, TIMES[-1]), np.concatenate([q, v]), method="DOP853", rtol=1e-11,
                        atol=1e-11, t_eval=TIMES, args=(model.first_domain,))
     walk2d = solve_ivp(reduced.flow, (0.0, TIMES[-1]), np.concatenate([GAIT, [0.0]]), method="DOP853",
@@ -103,8 +102,8 @@ def test_the_rigid_footstrike_and_eqs_19_43(divider, c):
     robot, model = divider
     reduced = ReducedDivider(DividerParameters.of_paper_search(c))
     x_minus, phi_minus, _ = reduced.step(GAIT)
-    q, v = constrained_state(robot, model.dynamics, model.first_domain.constraints,
-                             ours(x_minus, 0.0, reduced.phi_rate(x_minus[:2])))
+    q, v = model.dynamics.section_state(ours(x_minus, 0.0, reduced.phi_rate(x_minus[:2])),
+                                        model.first_domain.constraints)
     landing_foot = model.dynamics.frame_position(q, robot.legs["right"].frame_id)
     q_plus, v_plus, checks = model.reset(model.section, q, v)
     x3d = robot.section_coordinates(q_plus, v_plus)

@@ -4,9 +4,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from bipedsim.dynamics import EDGE, FLAT, POINT, Dynamics, FrameContact, contact, joint_lock, point_foot, split_multipliers
-from bipedsim.robot import Robot
-from test_robot import random_state
+from bipedsim.dynamics import Dynamics, split_multipliers
+from bipedsim.model.check import random_state
+from bipedsim.model.constraints import EDGE, FLAT, POINT, FrameContact, contact, joint_lock, point_foot
+from bipedsim.model.robot import Robot
 
 
 def test_stance_foot_does_not_accelerate(any_robot: Robot):

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from bipedsim.hybrid import HybridModel
-from bipedsim.poincare import find_fixed_point
-from bipedsim.terrain import Ground
+from bipedsim.engines.hybrid import HybridModel
+from bipedsim.analysis.poincare import find_fixed_point
+from bipedsim.model.terrain import Ground
 from controllers import CONTROLLERS
 
 # Spong, Holm & Lee (2007): post-impact fixed point on 3 deg, g = 9.8, [q_st, q_sw, dq_st, dq_sw]
@@ -21,7 +21,7 @@ REFERENCE_PERIOD = 0.735  # s at g = 9.8
 
 @pytest.fixture(scope="module")
 def passive(request):
-    from bipedsim.robot import load_robot
+    from bipedsim.model.robot import load_robot
 
     robot = load_robot("compass")
     model = HybridModel(robot, Ground(math.radians(3.0), 1.0), CONTROLLERS["passive"](robot, {}))
@@ -71,7 +71,7 @@ def test_passive_single_support_conserves_energy(passive):
 
 
 def test_steep_slope_makes_the_walker_fall_with_a_reason(passive):
-    from bipedsim.hybrid import Fall
+    from bipedsim.errors import Fall
 
     robot, _, fp = passive
     model = HybridModel(robot, Ground(math.radians(3.0), 1.0), CONTROLLERS["passive"](robot, {}))

@@ -7,10 +7,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from bipedsim.hybrid import HybridModel
-from bipedsim.poincare import find_fixed_point
-from bipedsim.robot import Robot
-from bipedsim.terrain import Ground
+from bipedsim.engines.hybrid import HybridModel
+from bipedsim.analysis.poincare import find_fixed_point
+from bipedsim.model.robot import Robot
+from bipedsim.model.terrain import Ground
 from conftest import FIXTURES
 from controllers import CONTROLLERS
 

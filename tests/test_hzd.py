@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from bipedsim.gait import Bezier
-from bipedsim.hybrid import HybridModel
-from bipedsim.poincare import find_fixed_point
-from bipedsim.terrain import Ground
-from bipedsim.zero_dynamics import RestrictedMap
+from controllers.bezier import Bezier
+from bipedsim.engines.hybrid import HybridModel
+from bipedsim.analysis.poincare import find_fixed_point
+from bipedsim.model.terrain import Ground
+from bipedsim.analysis.zero_dynamics import RestrictedMap
 from controllers import CONTROLLERS
 from controllers.base import ControlInput
 
@@ -23,7 +23,7 @@ PASSIVE_PRE_IMPACT = np.array([-0.32338856, 0.2186688, -1.4942049, -1.80567887])
 def hzd(request):
     """Virtual constraint theta_swing = h_d(theta_stance): a degree-8 Bézier fit of the passive 3 deg
     gait with its end slopes, enforced with epsilon = 0.1 s."""
-    from bipedsim.robot import load_robot
+    from bipedsim.model.robot import load_robot
 
     robot = load_robot("compass")
     passive = HybridModel(robot, GROUND, CONTROLLERS["passive"](robot, {}))
@@ -50,7 +50,7 @@ def test_io_linearization_imposes_the_output_dynamics(hzd):
     """Closed loop: d2y/dt2 = -K_p/eps^2 y - K_d/eps dy/dt at any state (eq. 57)."""
     robot, model, controller, _ = hzd
     q, v = robot.state_from_section(np.array([0.1, -0.2, -1.2, 0.3]))
-    u = controller.torques(ControlInput(0.0, q, v, "left", 0, 0.0))
+    u = controller.torques(ControlInput(0.0, q, v, "left", 0, 0.0, model.first_domain))
     a, _ = model.dynamics.constrained_acceleration(q, v, robot.B @ u, model.first_domain.constraints)
     y, dy, J_y, ddh = controller.outputs(q, v)
     theta_dot = v[robot.joint_index("theta_left")[1]]
@@ -62,7 +62,7 @@ def test_the_zero_dynamics_manifold_is_hybrid_invariant(hzd):
     """On the gait the outputs vanish after the impact (deadbeat correction) and all along the step."""
     robot, model, controller, fp = hzd
     q, v, _ = model.reset(model.section, *robot.state_from_section(fp.x))
-    controller.on_footstrike(ControlInput(0.0, q, v, "left", 0, 0.0))
+    controller.on_footstrike(ControlInput(0.0, q, v, "left", 0, 0.0, model.first_domain))
     y, dy, _, _ = controller.outputs(q, v)
     assert abs(y[0]) < 1e-12 and abs(dy[0]) < 1e-12
     sol = solve_ivp(model.flow, (0, 0.6), np.concatenate([q, v]), args=(model.first_domain,),

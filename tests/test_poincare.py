@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from bipedsim.errors import FixedPointError
-from bipedsim.poincare import find_fixed_point
+from bipedsim.analysis.poincare import find_fixed_point
 
 
 def turning_map(x):

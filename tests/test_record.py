@@ -9,7 +9,7 @@ from bipedsim.cli import main
 
 RERUN = shutil.which("rerun") or str(Path(sys.executable).parent / "rerun")
 EXPECTED_ENTITIES = ["/world/floor", "/world/robot/leg_left/foot_left_collision", "/joints/theta_left",
-                     "/torques/hip", "/contact/right/normal_force", "/events/footstrike"]
+                     "/torques/hip", "/contact/right/foot/normal_force", "/events/footstrike"]
 
 
 def test_recording_reads_back(tmp_path):

@@ -1,81 +1,27 @@
-"""One MJCF, two engines: MuJoCo and Pinocchio must agree on the dynamics of every model."""
+"""One source, two engines: MuJoCo and Pinocchio must agree on the dynamics of every model."""
 
-import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from bipedsim.errors import ModelError
-from bipedsim.robot import LEGS, Robot
+from bipedsim.model.check import engine_discrepancy, random_state
+from bipedsim.model.robot import LEGS, Robot, load_robot
+from conftest import FIXTURES
 
-N_STATES = 50
 RTOL = 1e-9  # relative to the largest entry of the compared quantity
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-def random_state(robot: Robot, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """A random Pinocchio state: joint angles in [-1, 1] rad, a random root pose, random velocities."""
-    q = pin.neutral(robot.model)
-    q[robot._vector_q] = rng.uniform(-1.0, 1.0, len(robot._vector_q))
-    for _, _, iq, _ in robot._free_joints:
-        q[iq:iq + 3] = rng.uniform(-1.0, 1.0, 3)
-        q[iq + 3:iq + 7] = pin.Quaternion(*rng.normal(size=4)).normalized().coeffs()
-    for iq, _ in robot._ball_joints:
-        q[iq:iq + 4] = pin.Quaternion(*rng.normal(size=4)).normalized().coeffs()
-    return q, rng.normal(size=robot.nv)
-
-
-def velocity_map_rate(robot: Robot, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """dT/dt v for qvel = T(q) v: on a free joint, d/dt (R v_B) - R dv_B/dt = R (omega_B x v_B)."""
-    rate = np.zeros(robot.nv)
-    for _, da, iq, iv in robot._free_joints:
-        R = pin.Quaternion(q[iq + 3:iq + 7]).toRotationMatrix()
-        rate[da:da + 3] = R @ np.cross(v[iv + 3:iv + 6], v[iv:iv + 3])
-    return rate
-
-
-def assert_close(actual: np.ndarray, expected: np.ndarray, what: str) -> None:
-    scale = max(np.abs(expected).max(), 1e-12)
-    error = np.abs(actual - expected).max() / scale
-    assert error < RTOL, f"{what}: relative error {error:.2e} (scale {scale:.3g})"
-
-
 def test_mujoco_and_pinocchio_agree(any_robot: Robot):
-    robot = any_robot
-    m, d = robot.mj_model, mujoco.MjData(robot.mj_model)
-    data = robot.model.createData()
-    indices = robot.mujoco_indices(m)
-    rng = np.random.default_rng(7)
-    M_mj = np.zeros((robot.nv, robot.nv))
-    for _ in range(N_STATES):
-        q, v = random_state(robot, rng)
-        T = robot.velocity_map(q)
-        d.qpos[:], d.qvel[:] = robot.qpos_from_pin(q), robot.qvel_from_pin(q, v)
-        mujoco.mj_forward(m, d)
-        mujoco.mj_fullM(m, d, M_mj)
-        M = pin.crba(robot.model, data, q)
-        M = np.triu(M) + np.triu(M, 1).T
-        assert_close(M, T.T @ M_mj @ T, "mass matrix")
-        # Bias forces: qfrc_bias in MuJoCo dofs becomes T' (c + M_mj dT/dt v) in Pinocchio's.
-        c_mj = d.qfrc_bias.copy()
-        assert_close(pin.nonLinearEffects(robot.model, data, q, v),
-                     T.T @ (c_mj + M_mj @ velocity_map_rate(robot, q, v)), "bias forces")
-        pin.centerOfMass(robot.model, data, q)
-        assert_close(data.com[0], d.subtree_com[0], "centre of mass")
-        pin.computeJointJacobians(robot.model, data, q)
-        pin.updateFramePlacements(robot.model, data)
-        for leg in LEGS:
-            frame, site = robot.legs[leg].frame_id, indices.foot_site[leg]
-            assert_close(data.oMf[frame].translation, d.site_xpos[site], f"{leg} foot position")
-            jacp, jacr = np.zeros((3, robot.nv)), np.zeros((3, robot.nv))
-            mujoco.mj_jacSite(m, d, jacp, jacr, site)
-            J = pin.getFrameJacobian(robot.model, data, frame, LWA)
-            assert_close(J, np.vstack([jacp, jacr]) @ T, f"{leg} foot Jacobian")
-        # Gravity alone: zero velocity.
-        d.qvel[:] = 0
-        mujoco.mj_forward(m, d)
-        assert_close(pin.computeGeneralizedGravity(robot.model, data, q), T.T @ d.qfrc_bias, "gravity")
+    """Mass matrix, bias and gravity forces, centre of mass, contact point positions and Jacobians at
+    50 random states (bipedsim.model.check)."""
+    discrepancy = engine_discrepancy(any_robot)
+    assert set(discrepancy) == {"mass matrix", "bias forces", "gravity", "centre of mass", "contact point positions",
+                                "contact point Jacobians"}
+    worst = max(discrepancy, key=discrepancy.get)
+    assert discrepancy[worst] < RTOL, f"{worst}: relative error {discrepancy[worst]:.2e}"
 
 
 def test_state_conversion_round_trips(any_robot: Robot):
@@ -90,8 +36,6 @@ def test_state_conversion_round_trips(any_robot: Robot):
 def test_free_joint_conventions():
     """MuJoCo qpos quaternion (w, x, y, z) and world-frame linear velocity against Pinocchio's
     (x, y, z, w) and body-frame linear velocity, on a known rotation (90 deg about z)."""
-    from conftest import FIXTURES
-
     robot = Robot(FIXTURES / "free_biped")
     qpos = robot.mj_model.qpos0.copy()
     qpos[3:7] = [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]
@@ -157,5 +101,48 @@ def test_state_from_section_pins_the_stance_foot(any_robot: Robot):
 
 def test_model_description_errors_name_file_and_key(tmp_path):
     (tmp_path / "robot.toml").write_text('description = "x"\nmjcf = "missing.xml"\n')
-    with pytest.raises(ModelError, match=r"robot.toml: key 'scene': missing"):
+    with pytest.raises(ModelError, match=r"robot.toml: key 'leg_length_m': missing; expected a finite number"):
         Robot(tmp_path)
+
+
+@pytest.fixture(scope="module")
+def bolt() -> Robot:
+    return load_robot("bolt")
+
+
+def test_bolt_loads_from_its_installed_package(bolt):
+    """ODRI Bolt: Pinocchio from the package's URDF with a free flyer, MuJoCo from the same URDF completed
+    by code (free joint, contact spheres, sensors, motors); nothing of it in the repository."""
+    assert bolt.source.kind == "urdf" and "example-robot-data" in str(bolt.source.path)
+    assert not any(bolt.directory.glob("*.urdf")) and not any(bolt.directory.glob("*.xml"))
+    assert (bolt.nq, bolt.nv, bolt.nu) == (13, 12, 6) and bolt.mass == pytest.approx(1.2539, abs=1e-4)
+    assert [c.site for leg in LEGS for c in bolt.legs[leg].contacts] == ["FL_FOOT", "FR_FOOT"]
+
+
+@pytest.mark.parametrize("name", ["base.roll", "base.pitch", "base.yaw", "base.height"])
+def test_floating_base_coordinates_have_their_time_derivatives_as_rates(bolt, name):
+    """rate = d(value)/dt and J a + drift = d(rate)/dt along q(t) = q + v t + a t^2 / 2 (central differences)."""
+    c = bolt.coordinate(name)
+    rng = np.random.default_rng(4)
+    q, v = random_state(bolt, rng)
+    a = rng.normal(size=bolt.nv)
+    at = lambda t: (pin.integrate(bolt.model, q, v * t + a * t * t / 2), v + a * t)
+    h = 1e-6
+    assert c.rate(q, v) == pytest.approx((c.value(at(h)[0]) - c.value(at(-h)[0])) / (2 * h), abs=1e-7)
+    assert c.jacobian(q) @ a + c.drift(q, v) == pytest.approx((c.rate(*at(h)) - c.rate(*at(-h))) / (2 * h), abs=1e-6)
+
+
+def test_a_section_with_the_base_height_solves_the_stance_knee():
+    """base.height on the section: the stance foot reaches the ground by the joints of section.solve."""
+    robot = Robot(FIXTURES / "bolt_height")
+    x = np.array([0.36, 0.05, -0.1, 0.02, 0.3, -0.02, -0.2, 0.4, 0.1, -0.2, 0.3, 0.0, 0.5, 0.2, -0.4, 0.6])
+    q, v = robot.state_from_section(x)
+    np.testing.assert_allclose(robot.section_coordinates(q, v), x, atol=1e-12)
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q, v)
+    pin.updateFramePlacements(robot.model, data)
+    frame = robot.legs["left"].frame_id
+    np.testing.assert_allclose(data.oMf[frame].translation, 0.0, atol=1e-12)
+    np.testing.assert_allclose(pin.getFrameVelocity(robot.model, data, frame, LWA).linear, 0.0, atol=1e-12)
+    knee = robot.joint_index("FL_KFE")[0]
+    assert abs(q[knee]) > 0.1  # it bent to reach the ground from 0.36 m

@@ -9,10 +9,11 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from bipedsim import runner
-from bipedsim.hybrid import HybridModel, constrained_state
-from bipedsim.robot import load_robot
+from bipedsim.engines.hybrid import HybridModel
+from bipedsim.model.robot import load_robot
 from bipedsim.scenario import load_scenario
-from bipedsim.terrain import Ground
+from bipedsim.model.terrain import Ground
+from conftest import analysis
 from controllers import CONTROLLERS
 
 PARAMS = {"slope_deg": 3.0, "roll_joint": "hip_roll", "alpha": 20.0, "epsilon": 5.0}
@@ -30,7 +31,7 @@ def walker3d():
 
 def section_state(robot, controller, roll, droll, sagittal=SAGITTAL):
     x = np.array([roll, sagittal[0], sagittal[1], droll, sagittal[2], sagittal[3]])
-    return constrained_state(robot, controller.dynamics, controller.constraints, x)
+    return controller.dynamics.section_state(x, robot.first_domain.constraints)
 
 
 def on_surface(robot, controller, roll):
@@ -65,7 +66,7 @@ def test_on_the_surface_the_sagittal_motion_is_the_2d_controlled_symmetry_walker
     planar = CONTROLLERS["symmetry"](robot2d, {"slope_deg": 3.0, "damped_joints": ["ankle_right"]})
     model2d = HybridModel(robot2d, Ground(0.0, 1.0), planar)
     walk3d = flow(model, *on_surface(robot, controller, -0.05))
-    walk2d = flow(model2d, *constrained_state(robot2d, planar.dynamics, planar.constraints, SAGITTAL))
+    walk2d = flow(model2d, *planar.dynamics.section_state(SAGITTAL, robot2d.first_domain.constraints))
     rolls = []
     for (q3, v3), (q2, v2) in zip(walk3d, walk2d):
         x3, x2 = robot.section_coordinates(q3, v3), robot2d.section_coordinates(q2, v2)
@@ -89,17 +90,16 @@ def test_off_the_surface_y_z_decays_at_epsilon(walker3d):
 @pytest.fixture(scope="module")
 def gaits():
     """The hybrid limit cycles of compass3d-routhian-flat and of the 2D walker it reduces to."""
-    return {name: runner.analyze(load_scenario(name), "hybrid")
-            for name in ("compass3d-routhian-flat", "compass-symmetry-flat")}
+    return {name: analysis(name, "hybrid") for name in ("compass3d-routhian-flat", "compass-symmetry-flat")}
 
 
-def lean_decay_prediction(analysis) -> float:
+def lean_decay_prediction(gait) -> float:
     """exp(-alpha * integral of dt / D_phi) over the step: the lean's decay on the reduction surface,
     phi_dot = -alpha phi / D_phi (plus the sagittal coupling, which returns each step)."""
-    model, controller = analysis.setup.hybrid(), analysis.setup.controller
-    q, v, _ = model.reset(model.section, *model.state(analysis.fixed_point.x))
-    times = np.linspace(0.0, analysis.period, 101)
-    sol = solve_ivp(model.flow, (0.0, analysis.period), np.concatenate([q, v]), method="DOP853", rtol=1e-9,
+    model, controller = gait.setup.hybrid(), gait.setup.controller
+    q, v, _ = model.reset(model.section, *model.state(gait.fixed_point.x))
+    times = np.linspace(0.0, gait.period, 101)
+    sol = solve_ivp(model.flow, (0.0, gait.period), np.concatenate([q, v]), method="DOP853", rtol=1e-9,
                     atol=1e-9, t_eval=times, args=(model.first_domain,))
     D_phi = [controller.reduced_inertia(sol.y[:model.robot.nq, k])[0][0, 0] for k in range(len(times))]
     return float(np.exp(-controller.params["alpha"] * np.trapezoid(1.0 / np.array(D_phi), times)))

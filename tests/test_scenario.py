@@ -5,7 +5,7 @@ import re
 import pytest
 
 from bipedsim.errors import InputError
-from bipedsim.robot import available_robots
+from bipedsim.model.robot import available_robots
 from bipedsim.scenario import available_scenarios, load_scenario
 from controllers import CONTROLLERS
 

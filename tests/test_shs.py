@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from bipedsim import shs
+from bipedsim.theory import shs
 from bipedsim.cli import main
 
 OMEGA2, X0, Y0 = 9.0, 0.3, 0.4  # Example 26

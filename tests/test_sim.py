@@ -5,10 +5,12 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from bipedsim.robot import Robot
-from bipedsim.sim import Simulation, StopRules
-from bipedsim.terrain import Ground
+from bipedsim.model.robot import Robot
+from bipedsim.engines.mujoco import Simulation, StopRules
+from bipedsim.model.terrain import Ground
 from conftest import FIXTURES
+from bipedsim import runner
+from bipedsim.scenario import available_scenarios, load_scenario
 from controllers import CONTROLLERS
 
 COMPASS_PRE_IMPACT = np.array([-0.3256, 0.2209, -1.4985, -1.7920])  # near the MuJoCo limit cycle
@@ -51,3 +53,11 @@ def test_two_step_map_is_smooth_with_impact_alignment(compass):
     aligned, unaligned = roughness(compass_simulation(compass)), roughness(compass_simulation(compass, align_impacts=False))
     assert aligned < 1e-3, aligned
     assert unaligned > 30 * aligned, (aligned, unaligned)
+
+
+def test_runs_are_deterministic():
+    scenario = load_scenario(available_scenarios()[0])
+    first, second = runner.run(scenario, steps=5), runner.run(scenario, steps=5)
+    for a, b in zip(first.result.steps, second.result.steps):
+        np.testing.assert_array_equal(a.pre_impact, b.pre_impact)
+        assert a.time == b.time

@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from bipedsim.hybrid import HybridModel
-from bipedsim.poincare import find_fixed_point
-from bipedsim.robot import load_robot
-from bipedsim.sim import Simulation
-from bipedsim.terrain import Ground
+from bipedsim.engines.hybrid import HybridModel
+from bipedsim.analysis.poincare import find_fixed_point
+from bipedsim.model.robot import load_robot
+from bipedsim.engines.mujoco import Simulation
+from bipedsim.model.terrain import Ground
 from controllers import CONTROLLERS
 
 TARGET_DEG = 3.0  # the passive gait every controlled walker is made to walk

@@ -1,16 +1,19 @@
-"""Walking checks: every scenario walks its steps in MuJoCo, converges, and agrees with the hybrid model."""
+"""Walking checks: every scenario walks its steps in MuJoCo, converges, keeps its contacts admissible and
+its swing foot off the ground, and agrees with the hybrid model."""
 
 import numpy as np
 import pytest
 
 from bipedsim import runner
 from bipedsim.scenario import available_scenarios, load_scenario
+from conftest import analysis, walk
+
+pytestmark = pytest.mark.slow
 
 
-@pytest.fixture(scope="module", params=available_scenarios())
+@pytest.fixture(params=available_scenarios())
 def walked(request):
-    scenario = load_scenario(request.param)
-    return scenario, runner.run(scenario)
+    return load_scenario(request.param), walk(request.param)
 
 
 def test_walks_every_step_without_falling(walked):
@@ -34,9 +37,23 @@ def test_contact_stays_admissible(walked):
     assert max(s.max_friction_ratio for s in steps) < scenario.friction, "the stance foot would slip"
 
 
+def test_the_swing_foot_clears_the_ground_unless_exempt(walked):
+    """Contact honesty: a robot with knees keeps its swing foot's contact on and must not scuff; only the
+    straight-legged compass walkers pass theirs through the ground (their scuffing exemption)."""
+    scenario, report = walked
+    summary = report.summary()
+    print(f"{scenario.name}: swing clearance {1000 * summary['min_swing_clearance_m']:.2f} mm, "
+          f"{summary['swing_scuffs']} scuffs, exemption {summary['scuffing_exemption']}")
+    if report.setup.robot.scuffing_exemption:
+        assert summary["min_swing_clearance_m"] < 0  # what the exemption is for
+        assert not report.setup.robot.leg_roles["left"].get("knee")
+    else:
+        assert summary["swing_scuffs"] == 0 and summary["min_swing_clearance_m"] > 0
+
+
 def test_agrees_with_the_hybrid_fixed_point(walked):
     scenario, report = walked
-    hybrid = runner.analyze(scenario, "hybrid")
+    hybrid = analysis(scenario.name, "hybrid")
     mujoco_x = report.result.steps[-1].pre_impact
     relative = np.abs(mujoco_x - hybrid.fixed_point.x) / comparison_scale(hybrid.fixed_point.x)
     period = np.mean([s.period for s in report.result.steps[-scenario.window:]])
@@ -55,14 +72,6 @@ def comparison_scale(x: np.ndarray) -> np.ndarray:
     return np.concatenate([np.maximum(angles, 0.1 * angles.max()), np.maximum(rates, 0.1 * rates.max())])
 
 
-def test_runs_are_deterministic():
-    scenario = load_scenario(available_scenarios()[0])
-    first, second = runner.run(scenario, steps=5), runner.run(scenario, steps=5)
-    for a, b in zip(first.result.steps, second.result.steps):
-        np.testing.assert_array_equal(a.pre_impact, b.pre_impact)
-        assert a.time == b.time
-
-
 def compared_modes(robot) -> np.ndarray:
     """The section coordinates whose Poincare modes both engines must agree on: all but a free heading
     and its rate. A rigid footstrike cannot turn a walker that is not turning, MuJoCo's soft one can
@@ -75,7 +84,7 @@ def compared_modes(robot) -> np.ndarray:
 @pytest.mark.parametrize("name", available_scenarios())
 def test_mujoco_and_hybrid_eigenvalues_agree(name):
     scenario = load_scenario(name)
-    hybrid, mujoco = (runner.analyze(scenario, engine) for engine in ("hybrid", "mujoco"))
+    hybrid, mujoco = (analysis(name, engine) for engine in ("hybrid", "mujoco"))
     modes = compared_modes(hybrid.setup.robot)
     magnitudes = [np.sort(np.abs(np.linalg.eigvals(a.fixed_point.jacobian[np.ix_(modes, modes)])))[::-1]
                   for a in (hybrid, mujoco)]

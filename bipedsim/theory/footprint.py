@@ -13,13 +13,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
-from bipedsim import shs
 from bipedsim.errors import InputError, SimulationError
-from bipedsim.runner import Setup
+from bipedsim.theory import shs
+
+if TYPE_CHECKING:
+    from bipedsim.runner import Setup
 
 SHS_SPEEDS = (0.6, 0.7, 0.8, 0.9, 1.0)
 """Forward hip speeds at the start of the SHS's five synchronized steps (its periodic orbits), m/s."""
@@ -71,7 +74,7 @@ class _StanceFrame:
 
     def __init__(self, robot):
         self.robot, self.data = robot, robot.model.createData()
-        self._yaw = robot.joint_index("pelvis_yaw", "footprint (heading)")[0]
+        self._heading = robot.role("heading", "bipedsim footprint")
 
     def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         model, data = self.robot.model, self.data
@@ -79,7 +82,8 @@ class _StanceFrame:
         pin.updateFramePlacements(model, data)
         foot = data.oMf[self.robot.legs["left"].frame_id].translation
         hip = data.oMf[self.robot.hip_frame_id].translation
-        c, s = np.cos(q[self._yaw]), np.sin(q[self._yaw])
+        psi = self._heading.value(q)
+        c, s = np.cos(psi), np.sin(psi)
         to_paper = np.array([[c, s], [s, -c]])  # R(-psi), then y flipped: from the hip out to the stance foot
         return to_paper @ (hip - foot)[:2], to_paper @ (com - foot)[:2]
 

@@ -1,9 +1,9 @@
-"""One MJCF, two engines: a robot loaded into MuJoCo and, from the same file, into Pinocchio.
+"""One robot source, two engines: a robot loaded into MuJoCo and, from the same file, into Pinocchio.
 
-A model folder `models/<name>/` holds the robot MJCF (the robot alone: Pinocchio's MJCF parser
-reads one body tree), a scene MJCF that includes it (floor, slope), and `robot.toml`, which names
-what bipedsim needs to know beyond the physics: the feet, the hip, the left/right mirror map and the
-coordinates of the Poincaré section.
+`Robot` reads a model folder (`bipedsim.model.description`), builds both models from its source
+(`bipedsim.model.sources`: MJCF, or a URDF from an installed package), and maps names and
+coordinates between them: joints, contact points and their sensors, sites, the section coordinates,
+the roles of coordinates, and the domains (`bipedsim.model.domains`).
 
 Coordinate conventions (converted here and nowhere else):
   * MuJoCo free joint: qpos = (p_W, quat_wxyz), qvel = (v_W world frame, omega_B body frame).
@@ -15,9 +15,8 @@ So qvel = T(q) v with T = blockdiag(R_WB, I) on a free joint and I elsewhere.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, cached_property
 from pathlib import Path
 
 import mujoco
@@ -26,50 +25,17 @@ import pinocchio as pin
 
 from bipedsim import MODELS_DIR
 from bipedsim.errors import InputError, ModelError
-from bipedsim.schema import Field, validate
+from bipedsim.model.coordinates import BASE_COORDINATES, JOINT, Coordinate, set_values
+from bipedsim.model.description import CONTACT_SENSOR_LAYOUT, CONTACT_POINT_SCHEMA, read_description, validated
+from bipedsim.model.domains import LEGS, Domain, build_domains
+from bipedsim.model.sources import CONTACT_SENSOR_INTPRM, ContactGeometry, MjcfSource, UrdfSource
+from bipedsim.numerics import newton
 
 _FREE, _BALL, _SLIDE, _HINGE = (int(t) for t in (mujoco.mjtJoint.mjJNT_FREE, mujoco.mjtJoint.mjJNT_BALL,
                                                   mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_HINGE))
 _WXYZ_TO_XYZW = np.array([3, 0, 1, 2])  # where MuJoCo's w, x, y, z go in Pinocchio's (x, y, z, w)
-
-LEGS = ("left", "right")
-"""Leg labels. Controllers and the hybrid model work in the relabeled frame where 'left' is the stance leg."""
-
-# Each foot's contact sensor: the number of its contacts and the net force it exerts on the floor, in
-# world axes, summed over all of them (a sphere makes one contact, a box sole up to four).
-CONTACT_SENSOR_LAYOUT = "num='1' reduce='netforce' data='found force'"
-_REDUCE_NETFORCE = 3  # sensor_intprm[1] of a contact sensor with reduce='netforce'
-
-_LEG_SCHEMA = {
-    "foot_site": Field(str, doc="site at the foot contact point (a Pinocchio frame too)"),
-    "foot_geom": Field(str, doc="collision geom of the foot"),
-    "contact_sensor": Field(str, doc="MuJoCo contact sensor of the foot: " + CONTACT_SENSOR_LAYOUT),
-    "ankle_joints": Field(list, item=str, default=[],
-                          doc="two joints that tilt the foot: section states set them so the foot is level"),
-}
-
-DESCRIPTION_SCHEMA = {
-    "description": Field(str, doc="one line describing the robot"),
-    "mjcf": Field(str, doc="robot-only MJCF file, relative to the model folder"),
-    "scene": Field(str, doc="scene MJCF that includes the robot"),
-    "planar": Field(bool, default=False, doc="motion restricted to the sagittal (x-z) plane"),
-    "leg_length_m": Field(float, positive=True, doc="hip-to-foot length in m"),
-    "hip_site": Field(str, doc="site at the hip, used for speed and fall detection"),
-    "torso_site": Field(str, default="", doc="site whose z axis is the torso's (tilt fall detection); none if empty"),
-    "legs": {"left": _LEG_SCHEMA, "right": _LEG_SCHEMA},
-    "mirror": {
-        "swap_joints": Field(list, default=[], item=tuple, doc="pairs of joints exchanged by relabeling"),
-        "negate_joints": Field(list, default=[], item=str, doc="joints whose sign flips (roll, yaw)"),
-    },
-    "section": {
-        "joints": Field(list, item=str, doc="joints whose (q, v) are the Poincare-section coordinates"),
-        "names": Field(list, item=str, doc="names of those coordinates in the stance-left frame"),
-        "neutral": Field(list, item=str, default=[],
-                         doc="names of coordinates the rigid model's motion does not depend on (a free heading): "
-                             "its Poincare analysis holds them fixed (bipedsim.poincare)"),
-    },
-    "domains": Field(list, item=dict, doc="the hybrid model's domains (bipedsim.hybrid.DOMAIN_SCHEMA)"),
-}
+_REDUCE_NETFORCE = CONTACT_SENSOR_INTPRM[1]  # sensor_intprm[1] of a contact sensor with reduce='netforce'
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 def available_robots() -> tuple[str, ...]:
@@ -78,28 +44,62 @@ def available_robots() -> tuple[str, ...]:
 
 
 @dataclass(frozen=True)
+class ContactPoint:
+    """A declared contact point of a leg: a foot, or a heel or toe. Its site is a Pinocchio frame."""
+
+    leg: str
+    name: str
+    site: str
+    geom: str
+    sensor: str
+    frame_id: int
+
+
+@dataclass(frozen=True)
 class Leg:
-    """Names of one leg's foot, and its Pinocchio frame."""
+    """One leg: its contact points (the first is the foot) and the joints that level its foot."""
 
     name: str
-    foot_site: str
-    foot_geom: str
-    contact_sensor: str
-    frame_id: int  # Pinocchio frame of the foot site
+    contacts: tuple[ContactPoint, ...]
     ankle_q: np.ndarray  # q indices of the joints that level the foot (empty: none)
     ankle_v: np.ndarray  # their v indices
+
+    @property
+    def foot(self) -> ContactPoint:
+        return self.contacts[0]
+
+    @property
+    def frame_id(self) -> int:
+        """The foot's Pinocchio frame (step lengths, the default guard and contact)."""
+        return self.contacts[0].frame_id
+
+    def contact_point(self, name: str | None = None, key: str = "point") -> ContactPoint:
+        """The contact point called `name` (None: the foot)."""
+        if name is None:
+            return self.contacts[0]
+        for c in self.contacts:
+            if c.name == name:
+                return c
+        raise ModelError(f"key '{key}': the {self.name} leg has no contact point '{name}'; its contact points: "
+                         f"{', '.join(c.name for c in self.contacts)}")
 
 
 @dataclass(frozen=True)
 class MujocoIndices:
     """Indices of the robot's named elements in one compiled MuJoCo model (a scene adds geoms, so
-    geom ids differ between the robot-only model and a scene)."""
+    geom ids differ between the robot-only model and a scene). Contact points are listed leg by leg
+    in LEGS order, each leg's in robot.toml order."""
 
-    foot_site: dict[str, int]
-    foot_geom: dict[str, int]
-    contact_sensor_adr: dict[str, int]  # first of [contacts, f_x, f_y, f_z] in sensordata (CONTACT_SENSOR_LAYOUT)
+    contact_points: tuple[ContactPoint, ...]
+    site: np.ndarray  # per contact point
+    geom: np.ndarray
+    sensor_adr: np.ndarray  # first of [contacts, f_x, f_y, f_z] in sensordata (CONTACT_SENSOR_LAYOUT)
     hip_site: int
     torso_site: int | None
+
+    def of_leg(self, leg: str) -> np.ndarray:
+        """Positions in these arrays of the leg's contact points."""
+        return np.array([i for i, c in enumerate(self.contact_points) if c.leg == leg], dtype=int)
 
 
 @dataclass(frozen=True)
@@ -133,27 +133,20 @@ class Mirror:
     u: SignedPermutation
 
 
-def _read_description(path: Path) -> dict:
-    try:
-        raw = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelError(f"{path}: not valid TOML: {exc}") from exc
-    try:
-        return validate(raw, DESCRIPTION_SCHEMA, str(path))
-    except InputError as exc:
-        raise ModelError(str(exc)) from exc
-
-
 class Robot:
-    """A biped loaded from `models/<name>/`: MuJoCo and Pinocchio models of one MJCF, with name maps.
+    """A biped loaded from `models/<name>/`: MuJoCo and Pinocchio models of one source, with name maps.
 
     Attributes:
         name: model folder name.
-        model: Pinocchio model of the robot MJCF (gravity taken from the MuJoCo model).
-        mj_model: MuJoCo model of the robot MJCF alone (the scene adds only static geoms).
+        source: where the physics comes from (MjcfSource or UrdfSource); `source.kind` is 'mjcf' or 'urdf'.
+        model: Pinocchio model (gravity taken from the MuJoCo model).
+        mj_model: MuJoCo model of the robot alone (the scene adds only static geoms).
         legs: the two legs, by label.
         B: actuation matrix (nv x nu) in Pinocchio velocity coordinates: generalized force = B u.
         mirror: the left/right relabeling maps.
+        section: the Poincare-section coordinates, named by `section_names` (angles, then "d"-rates).
+        domains: the domains by name; `first_domain` starts a step, `relabeling_domain` ends it.
+        scuffing_exemption: the swing foot may pass through the ground (straight-legged compass walkers).
     """
 
     def __init__(self, directory: Path):
@@ -162,66 +155,103 @@ class Robot:
         toml_path = directory / "robot.toml"
         if not toml_path.is_file():
             raise ModelError(f"{directory}: no robot.toml; known robots: {', '.join(available_robots())}")
-        self.description = _read_description(toml_path)
+        self.description = read_description(toml_path)
         self._source = str(toml_path)
-        self.mjcf_path = directory / self.description["mjcf"]
-        self.scene_path = directory / self.description["scene"]
-        for key, path in (("mjcf", self.mjcf_path), ("scene", self.scene_path)):
-            if not path.is_file():
-                raise ModelError(f"{toml_path}: key '{key}': file {path} does not exist")
+        self._contact_entries = {leg: [self._contact_entry(leg, i, raw) for i, raw in
+                                       enumerate(self.description["legs"][leg]["contacts"])] for leg in LEGS}
+        self.source = self._model_source(toml_path)
         self.planar = self.description["planar"]
         self.leg_length = self.description["leg_length_m"]
+        self.scuffing_exemption = self.description["scuffing_exemption"]
 
         try:
-            self.mj_model = mujoco.MjModel.from_xml_path(str(self.mjcf_path))
+            self.mj_model = self.source.robot_spec().compile()
         except ValueError as exc:
-            raise ModelError(f"{self.mjcf_path}: MuJoCo cannot load it: {exc}") from exc
-        self.model = pin.buildModelFromMJCF(str(self.mjcf_path))
+            raise ModelError(f"{self.source.path}: MuJoCo cannot compile it: {exc}") from exc
+        self.model = self.source.pinocchio_model()
         self.model.gravity.linear = np.array(self.mj_model.opt.gravity)
         if self.model.nv != self.mj_model.nv:
             raise ModelError(
-                f"{self.mjcf_path}: Pinocchio reads {self.model.nv} DOF, MuJoCo {self.mj_model.nv}; "
+                f"{self.source.path}: Pinocchio reads {self.model.nv} DOF, MuJoCo {self.mj_model.nv}; "
                 "keep the robot alone in its MJCF (no static bodies before it)"
             )
         self.nq, self.nv, self.nu = self.model.nq, self.model.nv, self.mj_model.nu
+        self.mass = float(sum(inertia.mass for inertia in self.model.inertias))
         self._build_coordinate_maps()
         self.legs = {label: self._leg(label) for label in LEGS}
         self.hip_frame_id = self.frame_id(self.description["hip_site"], "hip_site")
         self.mujoco_indices(self.mj_model)  # checks every name now
         self.B = self._actuation_matrix()
         self.mirror = self._mirror()
-        self.section_names, self._section_q, self._section_v = self._section()
-        # What a section state leaves open: the root's translation and the joints outside the section.
-        self.completion_v = np.union1d(self._base_translation_v, np.setdiff1d(self._vector_v, self._section_v))
+        self.section, self.section_names = self._section()
+        self._solve_v = np.array([self.joint_index(n, "section.solve")[1] for n in self.description["section"]["solve"]],
+                                 dtype=int)
+        self.roles = {role: self.coordinate(name, f"roles.{role}") for role, name in self.description["roles"].items()}
+        self.leg_roles = {leg: {role: self.coordinate(name, f"legs.{leg}.roles.{role}")
+                                for role, name in self.description["legs"][leg]["roles"].items()} for leg in LEGS}
+        self.domains: dict[str, Domain] = build_domains(self, self.description["domains"], self._source)
+        self.relabeling_domain = next(d for d in self.domains.values() if d.relabel)
+        self.first_domain = self.domains[self.relabeling_domain.next]
+
+    # ----------------------------------------------------------------------------- sources
+    def _contact_entry(self, leg: str, i: int, raw: dict) -> dict:
+        entry = validated(raw, CONTACT_POINT_SCHEMA, self._source, f"legs.{leg}.contacts[{i}].")
+        entry["geom"] = entry["geom"] or f"{entry['site']}_collision"
+        entry["sensor"] = entry["sensor"] or f"{entry['site']}_contact"
+        return entry
+
+    def _model_source(self, toml_path: Path) -> MjcfSource | UrdfSource:
+        d = self.description
+        if d["mjcf"]:
+            source = MjcfSource(self.directory / d["mjcf"], self.directory / d["scene"])
+            for key, path in (("mjcf", source.robot_path), ("scene", source.scene_path)):
+                if not path.is_file():
+                    raise ModelError(f"{toml_path}: key '{key}': file {path} does not exist")
+            return source
+        urdf = d["urdf"]
+        if len(urdf["contact_solref"]) != 2:
+            raise ModelError(f"{toml_path}: key 'urdf.contact_solref': expected (time constant, damping ratio)")
+        contacts = tuple(ContactGeometry(e["site"], e["geom"], e["sensor"], e["radius"])
+                         for leg in LEGS for e in self._contact_entries[leg])
+        sites = tuple(dict.fromkeys([c.site for c in contacts] + [d["hip_site"]] + ([d["torso_site"]] if d["torso_site"] else [])))
+        return UrdfSource(urdf["package"], urdf["robot"], sites, contacts, urdf["timestep_s"],
+                          tuple(urdf["contact_solref"]), urdf["contact_condim"], str(toml_path))
+
+    def scene_spec(self) -> mujoco.MjSpec:
+        """A fresh MjSpec of the robot in its scene (floor named FLOOR_GEOM), for the MuJoCo engine to compile."""
+        return self.source.scene_spec()
 
     # ----------------------------------------------------------------------------- name maps
     def _mj_id(self, objtype: mujoco.mjtObj, name: str, key: str, model: mujoco.MjModel | None = None) -> int:
         index = mujoco.mj_name2id(self.mj_model if model is None else model, objtype, name)
         if index < 0:
-            raise ModelError(f"{self._source}: key '{key}': {self.mjcf_path.name} has no {objtype.name[6:].lower()} '{name}'")
+            raise ModelError(f"{self._source}: key '{key}': {self.source.path.name} has no "
+                             f"{objtype.name[6:].lower()} '{name}'")
         return index
 
     def mujoco_indices(self, model: mujoco.MjModel) -> MujocoIndices:
-        """Ids of the feet, contact sensors and hip in `model` (the robot's MJCF or a scene including it)."""
-        site, geom, sensor_adr = {}, {}, {}
-        for label, names in self.description["legs"].items():
-            key = f"legs.{label}"
-            site[label] = self._mj_id(mujoco.mjtObj.mjOBJ_SITE, names["foot_site"], key + ".foot_site", model)
-            geom[label] = self._mj_id(mujoco.mjtObj.mjOBJ_GEOM, names["foot_geom"], key + ".foot_geom", model)
-            sensor = self._mj_id(mujoco.mjtObj.mjOBJ_SENSOR, names["contact_sensor"], key + ".contact_sensor", model)
-            if model.sensor_type[sensor] != int(mujoco.mjtSensor.mjSENS_CONTACT) or model.sensor_dim[sensor] != 4 \
-                    or model.sensor_intprm[sensor][1] != _REDUCE_NETFORCE:
-                raise ModelError(f"{self._source}: key '{key}.contact_sensor': expected a contact sensor with "
-                                 f"{CONTACT_SENSOR_LAYOUT}")
-            sensor_adr[label] = int(model.sensor_adr[sensor])
+        """Ids of the contact points' sites, geoms and sensors and of the hip and torso sites in `model`
+        (the robot's MuJoCo model or a scene including it)."""
+        points, sites, geoms, adrs = [], [], [], []
+        for leg in LEGS:
+            for i, (entry, point) in enumerate(zip(self._contact_entries[leg], self.legs[leg].contacts)):
+                key = f"legs.{leg}.contacts[{i}]"
+                sites.append(self._mj_id(mujoco.mjtObj.mjOBJ_SITE, entry["site"], key + ".site", model))
+                geoms.append(self._mj_id(mujoco.mjtObj.mjOBJ_GEOM, entry["geom"], key + ".geom", model))
+                sensor = self._mj_id(mujoco.mjtObj.mjOBJ_SENSOR, entry["sensor"], key + ".sensor", model)
+                if model.sensor_type[sensor] != int(mujoco.mjtSensor.mjSENS_CONTACT) or model.sensor_dim[sensor] != 4 \
+                        or model.sensor_intprm[sensor][1] != _REDUCE_NETFORCE:
+                    raise ModelError(f"{self._source}: key '{key}.sensor': expected a contact sensor with "
+                                     f"{CONTACT_SENSOR_LAYOUT}")
+                adrs.append(int(model.sensor_adr[sensor]))
+                points.append(point)
         hip = self._mj_id(mujoco.mjtObj.mjOBJ_SITE, self.description["hip_site"], "hip_site", model)
         torso_name = self.description["torso_site"]
         torso = self._mj_id(mujoco.mjtObj.mjOBJ_SITE, torso_name, "torso_site", model) if torso_name else None
-        return MujocoIndices(foot_site=site, foot_geom=geom, contact_sensor_adr=sensor_adr, hip_site=hip,
-                             torso_site=torso)
+        return MujocoIndices(tuple(points), np.array(sites), np.array(geoms), np.array(adrs), hip, torso)
 
     def frame_id(self, name: str, key: str = "frame") -> int:
-        """Pinocchio frame of a body, joint or site (the parser makes frames of all three)."""
+        """Pinocchio frame of a body, joint or site (MJCF) or of a link or joint (URDF)."""
         if not self.model.existFrame(name):
             raise ModelError(f"{self._source}: key '{key}': Pinocchio model has no frame '{name}'")
         return self.model.getFrameId(name)
@@ -233,6 +263,26 @@ class Robot:
             raise ModelError(f"{self._source}: key '{key}': joint '{name}' is not a hinge or slide joint")
         return int(self._q_of_qpos[self.mj_model.jnt_qposadr[jid]]), int(self._v_of_qvel[self.mj_model.jnt_dofadr[jid]])
 
+    def coordinate(self, name: str, key: str = "coordinate") -> Coordinate:
+        """A hinge or slide joint by name, or a floating-base coordinate (`base.roll`, `base.pitch`,
+        `base.yaw`, `base.height`: bipedsim.model.coordinates)."""
+        if name in BASE_COORDINATES:
+            if not self._free_joints:
+                raise ModelError(f"{self._source}: key '{key}': '{name}' needs a floating base (a free root "
+                                 f"joint); {self.source.path.name} has none")
+            _, _, iq, iv = self._free_joints[0]
+            return Coordinate(name, BASE_COORDINATES[name], iq, iv, self.nv)
+        iq, iv = self.joint_index(name, key)
+        return Coordinate(name, JOINT, iq, iv, self.nv)
+
+    def role(self, role: str, user: str, leg: str | None = None) -> Coordinate:
+        """The coordinate that plays `role` (robot.toml `roles`, or `legs.<leg>.roles`), for `user`."""
+        roles = self.roles if leg is None else self.leg_roles[leg]
+        if role not in roles:
+            where = "[roles]" if leg is None else f"[legs.{leg}.roles]"
+            raise ModelError(f"{self._source}: {user} needs the role '{role}'; declare it in {where}")
+        return roles[role]
+
     def _leg(self, label: str) -> Leg:
         names = self.description["legs"][label]
         ankles = names["ankle_joints"]
@@ -242,10 +292,15 @@ class Robot:
         ankle_q, ankle_v = (np.array(i, dtype=int).reshape(-1) for i in
                             zip(*(self.joint_index(n, f"legs.{label}.ankle_joints") for n in ankles))) \
             if ankles else (np.zeros(0, dtype=int), np.zeros(0, dtype=int))
-        return Leg(name=label, foot_site=names["foot_site"], foot_geom=names["foot_geom"],
-                   contact_sensor=names["contact_sensor"],
-                   frame_id=self.frame_id(names["foot_site"], f"legs.{label}.foot_site"), ankle_q=ankle_q,
-                   ankle_v=ankle_v)
+        entries = self._contact_entries[label]
+        if not entries:
+            raise ModelError(f"{self._source}: key 'legs.{label}.contacts': a leg needs at least one contact point")
+        if len({e["name"] for e in entries}) != len(entries):
+            raise ModelError(f"{self._source}: key 'legs.{label}.contacts': contact point names repeat")
+        contacts = tuple(ContactPoint(label, e["name"], e["site"], e["geom"], e["sensor"],
+                                      self.frame_id(e["site"], f"legs.{label}.contacts[{i}].site"))
+                         for i, e in enumerate(entries))
+        return Leg(name=label, contacts=contacts, ankle_q=ankle_q, ankle_v=ankle_v)
 
     # ------------------------------------------------------------------ qpos/qvel <-> q/v maps
     def _build_coordinate_maps(self) -> None:
@@ -266,7 +321,7 @@ class Robot:
             joint = self.model.joints[jid]
             first = pin_name.removeprefix("Composite_")
             if first not in mj_names:
-                raise ModelError(f"{self.mjcf_path}: Pinocchio joint '{pin_name}' has no MuJoCo joint; "
+                raise ModelError(f"{self.source.path}: Pinocchio joint '{pin_name}' has no MuJoCo joint; "
                                  "give every joint a unique name")
             count = len(joint.extract().joints) if pin_name.startswith("Composite_") else 1
             iq, iv = joint.idx_q, joint.idx_v
@@ -289,14 +344,24 @@ class Robot:
                     vector_v.append(iv)
                 iq, iv = iq + nq_j, iv + nv_j
         if (q_of_qpos < 0).any() or (v_of_qvel < 0).any():
-            raise ModelError(f"{self.mjcf_path}: some MuJoCo joints have no Pinocchio counterpart")
+            raise ModelError(f"{self.source.path}: some MuJoCo joints have no Pinocchio counterpart")
         self._q_of_qpos, self._v_of_qvel = q_of_qpos, v_of_qvel
-        self._vector_q, self._vector_v = np.array(vector_q, dtype=int), np.array(vector_v, dtype=int)
+        self.vector_q, self.vector_v = np.array(vector_q, dtype=int), np.array(vector_v, dtype=int)
         # Hinge and slide joints only, in the same order: the two conventions coincide.
         self.same_coordinates = not self._free_joints and not self._ball_joints and \
             (q_of_qpos == np.arange(m.nq)).all() and (v_of_qvel == np.arange(m.nv)).all()
         self.root_translation_dofs = self._mujoco_root_translation_dofs()
         self._base_translation_v = self._v_of_qvel[self.root_translation_dofs]
+
+    @property
+    def free_joints(self) -> tuple[tuple[int, int, int, int], ...]:
+        """(qposadr, dofadr, q index, v index) of each free joint."""
+        return tuple(self._free_joints)
+
+    @property
+    def ball_joints(self) -> tuple[tuple[int, int], ...]:
+        """(q index, v index) of each ball joint."""
+        return tuple(self._ball_joints)
 
     def _mujoco_root_translation_dofs(self) -> np.ndarray:
         """MuJoCo qvel indices of the root body's translational DOF (free joint or slides)."""
@@ -310,9 +375,8 @@ class Robot:
             elif m.jnt_type[jid] == _SLIDE:
                 dofs.append(m.jnt_dofadr[jid])
         if not dofs:
-            raise ModelError(f"{self.mjcf_path}: the root body needs a free joint or slide joints to walk")
+            raise ModelError(f"{self.source.path}: the root body needs a free joint or slide joints to walk")
         return np.array(dofs)
-
 
     def translate_root(self, qpos: np.ndarray, delta_W: np.ndarray) -> None:
         """Move the robot by delta_W (m, world frame) in place: a free root joint's position, or the
@@ -364,7 +428,7 @@ class Robot:
     def configuration_rate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """dq/dt of Pinocchio coordinates: v on vector joints, quaternion kinematics on free/ball joints."""
         qdot = np.empty(self.nq)
-        qdot[self._vector_q] = v[self._vector_v]
+        qdot[self.vector_q] = v[self.vector_v]
         for _, _, iq, iv in self._free_joints:
             qdot[iq:iq + 3] = pin.Quaternion(q[iq + 3:iq + 7]).toRotationMatrix() @ v[iv:iv + 3]
             qdot[iq + 3:iq + 7] = _quaternion_rate(q[iq + 3:iq + 7], v[iv + 3:iv + 6])
@@ -382,7 +446,7 @@ class Robot:
             fixed_tendon = len(wraps) > 0 and all(w == int(mujoco.mjtWrap.mjWRAP_JOINT) for w in wraps)
             if not (trn == int(mujoco.mjtTrn.mjTRN_JOINT) or fixed_tendon):
                 name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a)
-                raise ModelError(f"{self.mjcf_path}: actuator '{name}': only joint and fixed-tendon "
+                raise ModelError(f"{self.source.path}: actuator '{name}': only joint and fixed-tendon "
                                  "transmissions have a constant actuation matrix")
         d = mujoco.MjData(m)
         mujoco.mj_forward(m, d)
@@ -392,6 +456,12 @@ class Robot:
         # Generalized force in MuJoCo dofs is moment' u; in Pinocchio coordinates it is T' moment' u.
         q0 = self.q_from_mujoco(m.qpos0)
         return self.velocity_map(q0).T @ moment.T
+
+    def actuator_limits(self) -> dict[str, list[float] | None]:
+        """Each actuator's control range in MuJoCo (N m or N; None: unlimited), by name."""
+        m = self.mj_model
+        return {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a):
+                [float(x) for x in m.actuator_ctrlrange[a]] if m.actuator_ctrllimited[a] else None for a in range(m.nu)}
 
     def _mirror(self) -> Mirror:
         spec = self.description["mirror"]
@@ -432,17 +502,27 @@ class Robot:
         return SignedPermutation(index, sign)
 
     # ------------------------------------------------------------------ Poincaré coordinates
-    def _section(self) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
-        joints, names = self.description["section"]["joints"], self.description["section"]["names"]
-        if len(joints) != len(names) or not joints:
-            raise ModelError(f"{self._source}: key 'section': expected as many names as joints")
-        qi, vi = zip(*(self.joint_index(n, "section.joints") for n in joints))
-        labels = tuple(names) + tuple(f"d{n}" for n in names)
-        for name in self.description["section"]["neutral"]:
+    def _section(self) -> tuple[tuple[Coordinate, ...], tuple[str, ...]]:
+        spec = self.description["section"]
+        names, coordinates = spec["names"], spec["coordinates"]
+        if len(coordinates) != len(names) or not coordinates:
+            raise ModelError(f"{self._source}: key 'section': expected as many names as coordinates")
+        section = tuple(self.coordinate(n, "section.coordinates") for n in coordinates)
+        for name in spec["neutral"]:
             if name not in names:
                 raise ModelError(f"{self._source}: key 'section.neutral': '{name}' is not one of the section "
                                  f"names ({', '.join(names)})")
-        return labels, np.array(qi), np.array(vi)
+        if spec["solve"] and not any(c.kind == "height" for c in section):
+            raise ModelError(f"{self._source}: key 'section.solve': only a section that fixes base.height "
+                             "needs joints to place the stance foot")
+        return section, tuple(names) + tuple(f"d{n}" for n in names)
+
+    @cached_property
+    def _joint_section(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(q indices, v indices) of a section of joints only; None when it has base coordinates."""
+        if not all(c.is_joint for c in self.section):
+            return None
+        return np.array([c.q_index for c in self.section]), np.array([c.v_index for c in self.section])
 
     @property
     def neutral_section_index(self) -> tuple[int, ...]:
@@ -450,30 +530,100 @@ class Robot:
         names = self.description["section"]["names"]
         return tuple(names.index(n) for n in self.description["section"]["neutral"])
 
+    def section_index(self, coordinate: Coordinate) -> int:
+        """The position of a coordinate among the section's (its rate is `len(section)` further)."""
+        for i, c in enumerate(self.section):
+            if c.name == coordinate.name:
+                return i
+        raise ModelError(f"{self._source}: '{coordinate.name}' is not a section coordinate "
+                         f"({', '.join(c.name for c in self.section)})")
+
     @property
     def section_velocity_index(self) -> np.ndarray:
-        """Indices in v of the section joints' velocities, in section order."""
-        return self._section_v.copy()
+        """Indices in v of the section joints' velocities, in section order (a section of joints only)."""
+        if self._joint_section is None:
+            raise ModelError(f"{self._source}: the section has floating-base coordinates, not joints only")
+        return self._joint_section[1].copy()
 
     def section_coordinates(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """The Poincaré-section coordinates (named by `section_names`) of a relabeled state."""
-        return np.concatenate([q[self._section_q], v[self._section_v]])
+        if self._joint_section is not None:
+            qi, vi = self._joint_section
+            return np.concatenate([q[qi], v[vi]])
+        return np.array([c.value(q) for c in self.section] + [c.rate(q, v) for c in self.section])
 
     def state_from_section(self, x: np.ndarray, stance: str = "left", p_W_foot: np.ndarray | None = None,
                            q_template: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Full (q, v) with section coordinates x and the stance foot at rest at p_W_foot.
 
         Coordinates not in the section are taken from `q_template` (default: the model's neutral
-        configuration); the root translation and its velocity are then solved so that the stance foot
-        is at p_W_foot with zero velocity.
+        configuration, an upright base); the root translation and its velocity (and the joints of
+        `section.solve`) are then solved so that the stance foot is at p_W_foot with zero velocity.
         """
         q = pin.neutral(self.model) if q_template is None else q_template.copy()
-        v = np.zeros(self.nv)
-        n = len(self._section_q)
-        q[self._section_q], v[self._section_v] = x[:n], x[n:]
+        n = len(self.section)
+        set_values(q, self.section, x[:n])
         q = self.level_feet(q)
+        v = self._section_velocity(q, x[n:])
         return self.pin_stance_foot(q, self.level_foot_rates(q, v), stance,
                                     np.zeros(3) if p_W_foot is None else p_W_foot)
+
+    def _section_velocity(self, q: np.ndarray, rates: np.ndarray) -> np.ndarray:
+        """The v whose section coordinates have `rates` and whose open directions are zero: joint rates
+        as given, the base's angular velocity from the section's Euler rates (the others 0), its
+        linear velocity vertical in the world at the section's height rate (or 0)."""
+        v = np.zeros(self.nv)
+        if self._joint_section is not None:
+            v[self._joint_section[1]] = rates
+            return v
+        rpy_dot, height_rate = np.zeros(3), 0.0
+        for c, rate in zip(self.section, rates):
+            if c.is_joint:
+                v[c.v_index] = rate
+            elif c.kind == "height":
+                height_rate = rate
+            else:
+                rpy_dot[("roll", "pitch", "yaw").index(c.kind)] = rate
+        _, _, iq, iv = self._free_joints[0]
+        R = pin.Quaternion(q[iq + 3:iq + 7]).toRotationMatrix()
+        v[iv:iv + 3] = R.T @ np.array([0.0, 0.0, height_rate])
+        v[iv + 3:iv + 6] = pin.rpy.computeRpyJacobian(pin.rpy.matrixToRpy(R), pin.ReferenceFrame.LOCAL) @ rpy_dot
+        return v
+
+    def open_velocity_directions(self, q: np.ndarray) -> np.ndarray:
+        """N (nv x k): the velocity directions a section state leaves open, for the domain's constraints
+        to fix: the root translation (its world x and y only when base.height is on the section), the
+        joints outside the section and a floating base's Euler rates outside the section."""
+        section_v = {c.v_index for c in self.section if c.is_joint}
+        columns = self._translation_directions(q, velocity=True)
+        columns += [_unit(self.nv, iv) for iv in self.vector_v if iv not in section_v]
+        names = {c.name for c in self.section}
+        for _, _, iq, iv in self._free_joints[:1]:
+            E = pin.rpy.computeRpyJacobian(pin.rpy.matrixToRpy(pin.Quaternion(q[iq + 3:iq + 7]).toRotationMatrix()),
+                                           pin.ReferenceFrame.LOCAL)
+            for axis, name in enumerate(("base.roll", "base.pitch", "base.yaw")):
+                if name not in names:
+                    column = np.zeros(self.nv)
+                    column[iv + 3:iv + 6] = E[:, axis]
+                    columns.append(column)
+        columns.sort(key=lambda c: int(np.flatnonzero(c)[0]))
+        return np.column_stack(columns) if columns else np.zeros((self.nv, 0))
+
+    def _translation_directions(self, q: np.ndarray, velocity: bool) -> list[np.ndarray]:
+        """The root translation's open directions in v: every root translation dof, or, when the section
+        fixes base.height, the world x and y axes in the base frame (and, for positions, `section.solve`)."""
+        if not any(c.kind == "height" for c in self.section):
+            return [_unit(self.nv, iv) for iv in self._base_translation_v]
+        _, _, iq, iv = self._free_joints[0]
+        R = pin.Quaternion(q[iq + 3:iq + 7]).toRotationMatrix()
+        directions = []
+        for axis in range(2):
+            column = np.zeros(self.nv)
+            column[iv:iv + 3] = R.T[:, axis]
+            directions.append(column)
+        if not velocity:
+            directions += [_unit(self.nv, i) for i in self._solve_v]
+        return directions
 
     def level_foot_rates(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """v with each leg's `ankle_joints` rates set so that its foot does not tilt (its angular
@@ -482,7 +632,7 @@ class Robot:
         v = v.copy()
         for leg in self.legs.values():
             if len(leg.ankle_v):
-                J = pin.computeFrameJacobian(self.model, data, q, leg.frame_id, pin.LOCAL_WORLD_ALIGNED)[3:5]
+                J = pin.computeFrameJacobian(self.model, data, q, leg.frame_id, _LWA)[3:5]
                 v[leg.ankle_v] -= np.linalg.solve(J[:, leg.ankle_v], J @ v)
         return v
 
@@ -498,40 +648,45 @@ class Robot:
             return data.oMf[leg.frame_id].rotation[2, :2].copy()
 
         for leg in self.legs.values():
-            if not len(leg.ankle_q):
-                continue
-            angles = q[leg.ankle_q].copy()
-            for _ in range(20):  # Newton with a central-difference Jacobian: two unknowns, two equations
-                residual = tilt(leg, angles)
-                if np.abs(residual).max() < 1e-14:
-                    break
-                h = 1e-7
-                J = np.column_stack([(tilt(leg, angles + h * e) - tilt(leg, angles - h * e)) / (2 * h) for e in np.eye(2)])
-                angles = angles - np.linalg.solve(J, residual)
-            else:
-                raise ModelError(f"{self._source}: cannot level the {leg.name} foot with its ankle joints")
-            q[leg.ankle_q] = angles
+            if len(leg.ankle_q):
+                q[leg.ankle_q] = newton(lambda a: tilt(leg, a), q[leg.ankle_q].copy(), tol=1e-14, error=ModelError,
+                                        what=f"{self._source}: levelling the {leg.name} foot with its ankle joints").x
         return q
 
     def pin_stance_foot(self, q: np.ndarray, v: np.ndarray, stance: str, p_W_foot: np.ndarray):
-        """Shift the root so the stance foot is at p_W_foot and solve the root velocity for zero foot velocity."""
+        """Shift the root so the stance foot is at p_W_foot (a planar robot's: in its plane) and solve
+        the root velocity for zero foot velocity (with base.height on the section: the root's
+        horizontal translation and the joints of `section.solve`).
+
+        Raises:
+            ModelError: the foot cannot be placed there.
+        """
         data = self.model.createData()
         frame = self.legs[stance].frame_id
         q = q.copy()
-        for _ in range(3):  # a free-flyer root translates in its body frame: iterate to convergence
+        for _ in range(20):  # Gauss-Newton: a free-flyer root translates in its body frame, joints turn
             pin.framesForwardKinematics(self.model, data, q)
             error = p_W_foot - data.oMf[frame].translation
+            if self.planar:  # a planar robot's foot stays in its plane
+                error[1] = 0.0
             if np.linalg.norm(error) < 1e-13:
                 break
-            J = pin.computeFrameJacobian(self.model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)[:3]
-            step = np.zeros(self.nv)
-            step[self._base_translation_v] = np.linalg.lstsq(J[:, self._base_translation_v], error, rcond=None)[0]
-            q = pin.integrate(self.model, q, step)
-        J = pin.computeFrameJacobian(self.model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)[:3]
-        v = v.copy()
-        v[self._base_translation_v] = 0.0
-        v[self._base_translation_v] = np.linalg.lstsq(J[:, self._base_translation_v], -J @ v, rcond=None)[0]
-        return q, v
+            J = pin.computeFrameJacobian(self.model, data, q, frame, _LWA)[:3]
+            D = np.column_stack(self._translation_directions(q, velocity=False))
+            q = pin.integrate(self.model, q, D @ np.linalg.lstsq(J @ D, error, rcond=None)[0])
+        else:
+            raise ModelError(f"{self._source}: the {stance} foot cannot be placed at {p_W_foot.tolist()} from this "
+                             f"section state (left {np.linalg.norm(error):.3g} m away)")
+        J = pin.computeFrameJacobian(self.model, data, q, frame, _LWA)[:3]
+        D = np.column_stack(self._translation_directions(q, velocity=False))
+        v = v - D @ (D.T @ v)
+        return q, v + D @ np.linalg.lstsq(J @ D, -J @ v, rcond=None)[0]
+
+
+def _unit(n: int, i: int) -> np.ndarray:
+    e = np.zeros(n)
+    e[i] = 1.0
+    return e
 
 
 def _quaternion_rate(quat_xyzw: np.ndarray, omega_local: np.ndarray) -> np.ndarray:

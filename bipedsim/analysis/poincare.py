@@ -1,9 +1,9 @@
 """Poincaré analysis of a return map: Newton fixed point, Jacobian by central differences, eigenvalues.
 
 A return map is any function x -> P(x) on section coordinates: the hybrid model's
-(`HybridModel.return_map`) or the MuJoCo loop's (`Simulation.return_map`). A fixed point x* = P(x*)
-is a periodic gait; it is exponentially stable when every eigenvalue of DP(x*) lies inside the unit
-circle (tutorial Theorem 1).
+(`HybridModel.return_map`) or the MuJoCo loop's (`Simulation.return_map`), each on the guard of the
+scenario's section domain. A fixed point x* = P(x*) is a periodic gait; it is exponentially stable
+when every eigenvalue of DP(x*) lies inside the unit circle (tutorial Theorem 1).
 
 A walker that can turn freely has a neutral coordinate, its heading: turning the whole gait turns the
 next step the same way, P(x + s e_i) = P(x) + s e_i, so DP has the column e_i and an eigenvalue 1 that
@@ -18,7 +18,8 @@ from typing import Callable
 
 import numpy as np
 
-from bipedsim.errors import BipedsimError, FixedPointError
+from bipedsim.errors import FixedPointError
+from bipedsim.numerics import central_difference_jacobian, newton
 
 ReturnMap = Callable[[np.ndarray], np.ndarray]
 NEUTRAL_TOLERANCE = 1e-4  # how far a neutral coordinate's column of DP may be from e_i
@@ -52,12 +53,7 @@ class FixedPoint:
 
 def jacobian(P: ReturnMap, x: np.ndarray, step: float) -> np.ndarray:
     """DP(x) by central differences with step `step` in every coordinate."""
-    columns = []
-    for i in range(len(x)):
-        dx = np.zeros_like(x)
-        dx[i] = step
-        columns.append((P(x + dx) - P(x - dx)) / (2 * step))
-    return np.column_stack(columns)
+    return central_difference_jacobian(P, x, step)
 
 
 def sorted_eigenvalues(J: np.ndarray) -> np.ndarray:
@@ -68,48 +64,41 @@ def sorted_eigenvalues(J: np.ndarray) -> np.ndarray:
 
 def find_fixed_point(P: ReturnMap, x0: np.ndarray, tol: float = 1e-10, max_iterations: int = 20,
                      step: float = 1e-6, neutral: tuple[int, ...] = ()) -> FixedPoint:
-    """Solve P(x) = x by Newton's method with a finite-difference Jacobian.
+    """Solve P(x) = x by Newton's method (`bipedsim.numerics.newton`) with a central-difference Jacobian.
 
     Each iteration solves (DP - I) dx = x - P(x) in the coordinates that are not `neutral` (those stay
     at their value in x0); a step that does not reduce the residual, or on which the map fails (the
     walker falls), is halved (up to 10 times). `step` is the central-difference step of the Jacobian.
+    No warm-up walk is needed: an unstable orbit is found as well as a stable one.
 
     Raises:
         FixedPointError: no convergence to `tol` within `max_iterations`, or the map failed (the
             walker fell) at an iterate; or DP is not e_i in a neutral coordinate's column. The
             message gives the last iterate and residual.
     """
-    x = np.asarray(x0, dtype=float)
-    free = np.setdiff1d(np.arange(len(x)), neutral)
-    try:
-        r = (P(x) - x)[free]
-        for iteration in range(1, max_iterations + 1):
-            J = jacobian(P, x, step)
-            if np.abs(r).max() < tol:
-                _check_neutral(J, neutral, x)
-                return FixedPoint(x, float(np.abs(r).max()), iteration - 1, J,
-                                  sorted_eigenvalues(J[np.ix_(free, free)]), tuple(neutral))
-            dx = np.zeros_like(x)
-            dx[free] = np.linalg.solve(J[np.ix_(free, free)] - np.eye(len(free)), -r)
-            for _ in range(10):
-                x_new = x + dx
-                try:
-                    r_new = (P(x_new) - x_new)[free]
-                    if np.abs(r_new).max() < np.abs(r).max():
-                        break
-                except BipedsimError:
-                    r_new = np.full(len(free), np.inf)
-                dx = dx / 2
-            if not np.isfinite(r_new).all():
-                raise FixedPointError(f"Newton's method found no step from x = {np.array2string(x, precision=6)} "
-                                      f"that reduces |P(x) - x| = {np.abs(r).max():.3g}")
-            x, r = x_new, r_new
-    except BipedsimError as exc:
-        raise FixedPointError(f"Newton's method failed at x = {np.array2string(x, precision=6)}: {exc}") from exc
-    raise FixedPointError(
-        f"Newton's method did not converge in {max_iterations} iterations: x = "
-        f"{np.array2string(x, precision=6)}, |P(x) - x| = {np.abs(r).max():.3g} (tolerance {tol:g})"
-    )
+    x0 = np.asarray(x0, dtype=float)
+    free = np.setdiff1d(np.arange(len(x0)), neutral)
+    full: dict[str, np.ndarray] = {}
+
+    def embed(z: np.ndarray) -> np.ndarray:
+        x = x0.copy()
+        x[free] = z
+        return x
+
+    def residual(z: np.ndarray) -> np.ndarray:
+        x = embed(z)
+        return (P(x) - x)[free]
+
+    def derivative(z: np.ndarray) -> np.ndarray:
+        full["J"] = jacobian(P, embed(z), step)
+        return full["J"][np.ix_(free, free)] - np.eye(len(free))
+
+    solution = newton(residual, x0[free], tol=tol, max_iterations=max_iterations, jacobian=derivative, final_jacobian=True, halvings=10,
+                      error=FixedPointError, what="Newton's method", show=lambda z: np.array2string(embed(z), precision=6))
+    x, J = embed(solution.x), full["J"]
+    _check_neutral(J, neutral, x)
+    return FixedPoint(x, solution.residual, solution.iterations, J, sorted_eigenvalues(J[np.ix_(free, free)]),
+                      tuple(neutral))
 
 
 def _check_neutral(J: np.ndarray, neutral: tuple[int, ...], x: np.ndarray) -> None:

@@ -1,101 +1,21 @@
 """Rigid-body terms of a robot under contact and joint constraints, from Pinocchio (tutorial sec. 4).
 
-All quantities are in Pinocchio coordinates. A constraint holds some velocity components at zero:
-
-  * a `FrameContact` holds rows of a frame's spatial velocity [v; omega] expressed in contact axes,
-    either the ground's (point feet: the force is then split into a normal and a tangential part
-    along the ground) or the frame's own (flat feet and foot edges, whose axes are those of the
-    sole: tutorial eqs. 16-18). Its multipliers are the contact wrench components on those rows;
-  * a `JointLock` holds one joint velocity (a locked knee, tutorial sec. 6.1). Its multiplier is the
-    torque that keeps the joint locked.
-
+All quantities are in Pinocchio coordinates. The constraints (`bipedsim.model.constraints`) hold some
+velocity components at zero: rows of a contact frame's spatial velocity, or a joint's velocity.
 Constrained accelerations and multipliers come from one KKT solve (eqs. 14-18, 22), impacts from
 the same system on velocities (eqs. 43-46). Admissibility of the multipliers is in
-`bipedsim.admissibility`.
+`bipedsim.dynamics.admissibility`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 import pinocchio as pin
 
-from bipedsim.robot import Robot
+from bipedsim.model.constraints import Constraint, FrameContact, JointLock
+from bipedsim.model.robot import Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-POINT, PIVOT, FLAT, EDGE = "point", "pivot", "flat", "edge"
-"""Contact kinds: point foot without yaw rotation (eqs. 37-38), point foot free to turn about the
-ground normal (a pivot: the rotating divider of Gregg 2005), flat foot (eqs. 19-21), foot rotating
-about an edge along the contact frame's y axis (eqs. 31-33)."""
-
-_ROWS = {POINT: (0, 1, 2, 5), PIVOT: (0, 1, 2), FLAT: (0, 1, 2, 3, 4, 5), EDGE: (0, 1, 2, 3, 5)}
-_PLANAR_ROWS = {POINT: (0, 2), PIVOT: (0, 2), FLAT: (0, 2, 4), EDGE: (0, 2)}  # in-plane rows (x, z, rotation about y)
-
-
-@dataclass(frozen=True)
-class FrameContact:
-    """A frame held at rest in some rows of its velocity.
-
-    Attributes:
-        label: e.g. 'left point', used in reports.
-        kind: POINT, PIVOT, FLAT or EDGE.
-        frame_id: Pinocchio frame of the contact point (the foot site, sole or edge site).
-        rows: held rows of [v_x, v_y, v_z, omega_x, omega_y, omega_z] in the contact axes.
-        local_axes: rows in the frame's own axes (flat, edge) rather than the ground's (point).
-        support: (L_a, L_b, l_a, l_b) of tutorial Fig. 3, m: extent of the sole in front of, behind,
-            left and right of the frame, for the ZMP conditions (eq. 26, 34); None for a point.
-        sole_depth: for a foot held flat whose frame is above its contact surface (the centre of
-            a spherical foot held by rolling friction, the ankle inside a box foot), the distance down
-            to that surface, m: the rows and the wrench are in the ground's axes, and the ZMP
-            conditions bound the moment about the point that distance below the frame. 0: the
-            frame is on the sole.
-    """
-
-    label: str
-    kind: str
-    frame_id: int
-    rows: tuple[int, ...]
-    local_axes: bool
-    support: tuple[float, float, float, float] | None = None
-    sole_depth: float = 0.0
-    row_index: np.ndarray = field(init=False, compare=False, repr=False)  # `rows` as an index array
-
-    def __post_init__(self):
-        object.__setattr__(self, "row_index", np.array(self.rows, dtype=np.intp))
-
-
-@dataclass(frozen=True)
-class JointLock:
-    """One joint held at rest. `pushes` is the sign the locking torque must have (+1 or -1: the
-    joint is against a one-sided stop) or 0 (a two-sided lock)."""
-
-    label: str
-    v_index: int
-    pushes: int = 0
-
-
-Constraint = FrameContact | JointLock
-
-
-def contact(robot: Robot, leg: str, kind: str = POINT, site: str | None = None,
-            support: tuple[float, float, float, float] | None = None, sole_depth: float = 0.0) -> FrameContact:
-    """The contact of a leg's foot: its foot site for a point foot, or `site` (sole, heel, toe)."""
-    frame = robot.legs[leg].frame_id if site is None else robot.frame_id(site, f"contact site of {leg}")
-    rows = (_PLANAR_ROWS if robot.planar else _ROWS)[kind]
-    return FrameContact(label=f"{leg} {kind}", kind=kind, frame_id=frame, rows=rows,
-                        local_axes=kind not in (POINT, PIVOT) and not sole_depth, support=support,
-                        sole_depth=sole_depth)
-
-
-def point_foot(robot: Robot, leg: str) -> FrameContact:
-    """Point-foot contact without yaw rotation (tutorial eqs. 37-38); in-plane rows for a planar model."""
-    return contact(robot, leg, POINT)
-
-
-def joint_lock(robot: Robot, joint: str, pushes: int = 0) -> JointLock:
-    return JointLock(label=f"{joint} lock", v_index=robot.joint_index(joint, "lock")[1], pushes=pushes)
 
 
 class Dynamics:
@@ -112,7 +32,7 @@ class Dynamics:
         self.model = robot.model
         self.data = robot.model.createData()
         self.R_WG = np.eye(3) if R_WG is None else np.asarray(R_WG)
-        self.mass = float(sum(i.mass for i in robot.model.inertias))
+        self.mass = robot.mass
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         M = pin.crba(self.model, self.data, q)
@@ -221,6 +141,15 @@ class Dynamics:
         J, _ = self.jacobian_and_drift(q, v_minus, constraints)
         solution = _solve_kkt(M, J, np.concatenate([M @ v_minus, np.zeros(J.shape[0])]))
         return solution[: self.model.nv], solution[self.model.nv:]
+
+    def section_state(self, x: np.ndarray, constraints: tuple[Constraint, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """The full relabeled state with section coordinates x, the stance foot at the origin, and the
+        velocities the section leaves open (`Robot.open_velocity_directions`) solved so that the held
+        velocity components of `constraints` vanish."""
+        q, v = self.robot.state_from_section(x)
+        J, _ = self.jacobian_and_drift(q, v, constraints)
+        N = self.robot.open_velocity_directions(q)
+        return q, v - N @ np.linalg.lstsq(J @ N, J @ v, rcond=None)[0]
 
     def frame_position(self, q: np.ndarray, frame_id: int) -> np.ndarray:
         pin.framesForwardKinematics(self.model, self.data, q)

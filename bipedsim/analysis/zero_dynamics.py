@@ -13,8 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from bipedsim.engines.hybrid import HybridModel
 from bipedsim.errors import FixedPointError
-from bipedsim.hybrid import HybridModel
+from bipedsim.numerics import newton
 from controllers.hzd import HZDController
 
 
@@ -24,9 +25,10 @@ class RestrictedMap:
     def __init__(self, model: HybridModel, controller: HZDController, x_guess: np.ndarray):
         self.model, self.controller, self.robot = model, controller, model.robot
         robot = self.robot
-        n = len(robot._section_q)
-        outputs = set(controller._q_out.tolist())
-        self._free = [i for i in range(n) if robot._section_q[i] not in outputs]
+        self._section_q = np.array([c.q_index for c in robot.section])
+        self._section_v = robot.section_velocity_index
+        outputs = set(controller.output_q_index.tolist())
+        self._free = [i for i in range(len(self._section_q)) if self._section_q[i] not in outputs]
         if not self._free:
             raise FixedPointError("the HZD outputs control every section joint: no zero dynamics")
         self._guard = model._guard_events(model.section, 0, 0.0)[1]
@@ -34,14 +36,14 @@ class RestrictedMap:
         self.dimension = 2 * len(self._free) - 1
 
     def coordinates(self, x: np.ndarray) -> np.ndarray:
-        n = len(self.robot._section_q)
+        n = len(self._section_q)
         angles, rates = x[:n], x[n:]
         return np.concatenate([angles[self._free[1:]], rates[self._free]])
 
     def lift(self, z: np.ndarray) -> np.ndarray:
         """The section state on S n Z with coordinates z."""
         robot, controller = self.robot, self.controller
-        n = len(robot._section_q)
+        n = len(self._section_q)
         k = len(self._free) - 1
 
         def residual(angles: np.ndarray) -> np.ndarray:
@@ -50,18 +52,11 @@ class RestrictedMap:
             guard = self._guard(0.0, np.concatenate([q, v]))
             return np.concatenate([y, [guard], angles[self._free[1:]] - z[:k]])
 
-        angles = self._x_guess[:n].copy()
-        for _ in range(20):  # Newton with a finite-difference Jacobian
-            r = residual(angles)
-            if np.abs(r).max() < 1e-13:
-                break
-            J = np.column_stack([(residual(angles + dx) - r) / 1e-7 for dx in np.eye(n) * 1e-7])
-            angles = angles - np.linalg.solve(J, r)
-        else:
-            raise FixedPointError(f"no state on the zero dynamics manifold and the section for z = {z}")
+        angles = newton(residual, self._x_guess[:n].copy(), tol=1e-13, forward=True, error=FixedPointError,
+                        what=f"the state on the zero dynamics manifold and the section for z = {z}").x
         # Rates: dy/dt = J_y v = 0 and the free rates given.
         q, _ = self.model.state(np.concatenate([angles, np.zeros(n)]))
-        J_y = controller.outputs(q, np.zeros(robot.nv))[2][:, robot._section_v]
+        J_y = controller.outputs(q, np.zeros(robot.nv))[2][:, self._section_v]
         A = np.vstack([J_y, np.eye(n)[self._free]])
         rates = np.linalg.solve(A, np.concatenate([np.zeros(J_y.shape[0]), z[k:]]))
         x = np.concatenate([angles, rates])

@@ -1,19 +1,21 @@
 """The idealized hybrid model: rigid contact, instantaneous impacts (tutorial sec. 3-4, eq. 51).
 
-A model's `robot.toml` declares its domains on a cycle (`[[domains]]`, schema `DOMAIN_SCHEMA`), all in
-the relabeled frame where the stance leg is 'left':
+The robot's domains (`bipedsim.model.domains`, declared in its robot.toml) on a cycle, in the
+relabeled frame where the stance leg is 'left':
 
   * flow: the KKT dynamics with the domain's contacts and joint locks held (tutorial eqs. 14-18,
     22), integrated with `scipy.integrate.solve_ivp`;
-  * guard: a foot reaching the ground (`foot_height`: the foot's height above the stance contact's
+  * guard: a contact point reaching the ground (`foot_height`: its height above the stance contact's
     ground plane, moving down, armed only once the foot is ahead of the stance foot and above the
-    ground: a straight-legged walker's swing foot dips below the ground near mid-stance, which the
-    papers ignore), a joint reaching a value (`joint`: a knee straightening), or a contact's normal
-    force vanishing (`lift_off`);
-  * reset: a rigid impact onto the next domain's constraints (tutorial eqs. 43-47) or none, then the
-    mirror map if the domain relabels the legs;
+    ground), a joint reaching a value (`joint`: a knee straightening), or a contact's normal force
+    vanishing (`lift_off`);
+  * reset: a rigid impact onto the domain's impact constraints (tutorial eqs. 43-47) or none, then
+    the mirror map if the domain relabels the legs;
   * admissibility (eq. 29) checked along every phase and at every impact: normal forces, friction
-    pyramids, ZMP conditions, locking torques, impulses and lift-off of released contacts.
+    pyramids, ZMP conditions, locking torques, impulses, lift-off of released contacts, and the
+    swing foot's clearance above the ground (the unilateral constraint of eq. 28; not for robots with
+    the scuffing exemption, whose straight swing leg dips below the ground near mid-stance, as the
+    papers assume).
 
 One step runs the cycle from the domain after a relabeling reset through the next relabeling reset.
 The Poincaré section is the guard of a named domain (default: the relabeling one).
@@ -28,163 +30,15 @@ import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 
-from bipedsim.admissibility import Check, Violation, constraint_checks, liftoff_check
-from bipedsim.dynamics import (Constraint, Dynamics, FrameContact, JointLock, contact, joint_lock,
-                               split_multipliers)
-from bipedsim.errors import BipedsimError, ModelError
-from bipedsim.robot import LEGS, Robot
-from bipedsim.schema import Field, validate
-from bipedsim.terrain import Ground
+from bipedsim.dynamics.admissibility import (Check, Violation, clearance_check, constraint_checks, liftoff_check,
+                                             swing_clearance)
+from bipedsim.dynamics.constrained import Dynamics, split_multipliers
+from bipedsim.errors import Fall, ModelError
+from bipedsim.model.constraints import FrameContact
+from bipedsim.model.domains import LEGS, Domain
+from bipedsim.model.robot import Robot
+from bipedsim.model.terrain import Ground
 from controllers.base import ControlInput, Controller
-
-GUARDS = ("foot_height", "joint", "lift_off")
-
-_CONTACT_SCHEMA = {
-    "leg": Field(str, choices=LEGS, doc="leg of the contact, in the relabeled frame"),
-    "kind": Field(str, default="point", choices=("point", "pivot", "flat", "edge"), doc="contact type"),
-    "site": Field(str, default="", doc="contact site for flat and edge contacts (default: the foot site)"),
-    "support": Field(list, default=[], doc="(L_a, L_b, l_a, l_b) sole extent in m for the ZMP conditions"),
-    "sole_depth": Field(float, default=0.0, minimum=0.0,
-                        doc="a flat contact whose site is above the contact surface (a spherical foot's "
-                            "centre, an ankle in a box foot): the depth of that surface below it in m "
-                            "(ground axes, moments about the point below the site); 0: the site is on the sole"),
-}
-_LOCK_SCHEMA = {
-    "joint": Field(str, doc="joint held at rest"),
-    "pushes": Field(int, default=0, minimum=-1, maximum=1, doc="sign of the admissible locking torque (0: either)"),
-}
-DOMAIN_SCHEMA = {
-    "name": Field(str, doc="domain name"),
-    "contacts": Field(list, item=dict, doc="contacts held in the domain"),
-    "locks": Field(list, item=dict, default=[], doc="joints held in the domain"),
-    "guard": {
-        "kind": Field(str, choices=GUARDS, doc="what ends the domain"),
-        "leg": Field(str, default="right", choices=LEGS, doc="foot_height: the foot that lands"),
-        "joint": Field(str, default="", doc="joint: the joint that reaches `value`"),
-        "value": Field(float, default=0.0, doc="joint: the value, rad or m"),
-        "direction": Field(int, default=-1, minimum=-1, maximum=1, doc="joint: +1 increasing, -1 decreasing"),
-        "arm_margin": Field(float, default=0.01, minimum=0.0, doc="joint: how far it must first move away"),
-        "contact": Field(int, default=0, minimum=0, doc="lift_off: index of the contact that lifts"),
-    },
-    "impact": {
-        "contacts": Field(list, item=dict, default=[], doc="contacts the impact holds (none: no impact)"),
-        "locks": Field(list, item=dict, default=[], doc="joints the impact holds"),
-    },
-    "relabel": Field(bool, default=False, doc="swap the legs after the reset"),
-    "next": Field(str, doc="the domain that follows"),
-}
-
-
-class Fall(BipedsimError):
-    """The walker did not reach the next impact: it fell or stalled. `time` is when, in s."""
-
-    def __init__(self, reason: str, time: float):
-        super().__init__(f"{reason} at t = {time:.3f} s")
-        self.reason, self.time = reason, time
-
-
-@dataclass(frozen=True)
-class Guard:
-    """What ends a domain; see `DOMAIN_SCHEMA`."""
-
-    kind: str
-    frame_id: int = -1  # foot_height: the landing foot's frame
-    q_index: int = -1  # joint
-    value: float = 0.0
-    direction: int = -1
-    arm_margin: float = 0.0
-    contact: int = 0  # lift_off
-
-
-@dataclass(frozen=True)
-class Domain:
-    """One continuous phase of the hybrid model and the transition that ends it."""
-
-    name: str
-    constraints: tuple[Constraint, ...]
-    guard: Guard
-    impact: tuple[Constraint, ...] | None
-    relabel: bool
-    next: str
-
-    @property
-    def contacts(self) -> tuple[FrameContact, ...]:
-        return tuple(c for c in self.constraints if isinstance(c, FrameContact))
-
-
-def relabeling_domain(domains: dict[str, "Domain"]) -> "Domain":
-    """The one domain whose reset relabels the legs (it closes a step)."""
-    return next(d for d in domains.values() if d.relabel)
-
-
-def build_domains(robot: Robot) -> dict[str, Domain]:
-    """The domains declared in the robot's robot.toml, validated (names, joints, sites, the cycle)."""
-    source = str(robot.directory / "robot.toml")
-    raw_domains = robot.description["domains"]
-    if not raw_domains:
-        raise ModelError(f"{source}: key 'domains': the hybrid model needs at least one domain")
-
-    def constraints(entries_contacts, entries_locks, key) -> tuple[Constraint, ...]:
-        out: list[Constraint] = []
-        for j, raw in enumerate(entries_contacts):
-            c = _validated(raw, _CONTACT_SCHEMA, source, f"{key}.contacts[{j}].")
-            support = tuple(c["support"]) if c["support"] else None
-            if support is not None and len(support) != 4:
-                raise ModelError(f"{source}: key '{key}.contacts[{j}].support': expected (L_a, L_b, l_a, l_b)")
-            out.append(contact(robot, c["leg"], c["kind"], c["site"] or None, support, c["sole_depth"]))
-        for j, raw in enumerate(entries_locks):
-            lock = _validated(raw, _LOCK_SCHEMA, source, f"{key}.locks[{j}].")
-            out.append(joint_lock(robot, lock["joint"], lock["pushes"]))
-        return tuple(out)
-
-    domains = {}
-    for i, raw in enumerate(raw_domains):
-        key = f"domains[{i}]"
-        d = _validated(raw, DOMAIN_SCHEMA, source, key + ".")
-        held = constraints(d["contacts"], d["locks"], key)
-        if not any(isinstance(c, FrameContact) for c in held):
-            raise ModelError(f"{source}: key '{key}.contacts': a domain needs at least one contact")
-        g = d["guard"]
-        if g["kind"] == "foot_height":
-            guard = Guard("foot_height", frame_id=robot.legs[g["leg"]].frame_id)
-        elif g["kind"] == "joint":
-            guard = Guard("joint", q_index=robot.joint_index(g["joint"], f"{key}.guard.joint")[0], value=g["value"],
-                          direction=g["direction"], arm_margin=g["arm_margin"])
-        else:
-            if g["contact"] >= len(held) or not isinstance(held[g["contact"]], FrameContact):
-                raise ModelError(f"{source}: key '{key}.guard.contact': expected the index of one of the domain's contacts")
-            guard = Guard("lift_off", contact=g["contact"])
-        impact = d["impact"]
-        impact_constraints = constraints(impact["contacts"], impact["locks"], key + ".impact") \
-            if impact["contacts"] or impact["locks"] else None
-        domains[d["name"]] = Domain(d["name"], held, guard, impact_constraints, d["relabel"], d["next"])
-    for domain in domains.values():
-        if domain.next not in domains:
-            raise ModelError(f"{source}: domain '{domain.name}': next domain '{domain.next}' is not declared; "
-                             f"domains: {', '.join(domains)}")
-    relabeling = [d for d in domains.values() if d.relabel]
-    if len(relabeling) != 1:
-        raise ModelError(f"{source}: key 'domains': expected exactly one domain with relabel = true, got {len(relabeling)}")
-    return domains
-
-
-def constrained_state(robot: Robot, dynamics: Dynamics, constraints: tuple[Constraint, ...],
-                      x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The full state with section coordinates x, the stance foot at the origin, and the velocities the
-    section leaves open (root translation, joints outside the section) solved so that the held
-    velocity components of `constraints` vanish."""
-    q, v = robot.state_from_section(x)
-    J, _ = dynamics.jacobian_and_drift(q, v, constraints)
-    free = robot.completion_v
-    v[free] -= np.linalg.lstsq(J[:, free], J @ v, rcond=None)[0]
-    return q, v
-
-
-def _validated(raw, schema, source: str, prefix: str) -> dict:
-    try:
-        return validate(raw, schema, source, prefix)
-    except BipedsimError as exc:
-        raise ModelError(str(exc)) from exc
 
 
 @dataclass
@@ -211,6 +65,8 @@ class HybridStep:
         violations: every check that failed, where it failed worst.
         min_normal_force: smallest contact normal force over the step, N.
         max_friction_ratio: largest |tangential| / normal of any contact over the step.
+        swing_clearance: how close the swing leg's contact points came to the ground between lift-off
+            and footstrike (`admissibility.swing_clearance`), m; NaN with the scuffing exemption.
     """
 
     q_start: np.ndarray
@@ -226,6 +82,7 @@ class HybridStep:
     violations: list[Violation] = field(default_factory=list)
     min_normal_force: float = np.inf
     max_friction_ratio: float = 0.0
+    swing_clearance: float = np.nan
 
 
 class HybridModel:
@@ -238,19 +95,19 @@ class HybridModel:
         max_step_duration: a step longer than this (s) counts as a stall.
         min_hip_height: hip height above the ground (m) below which the walker has fallen.
         section: the domain whose guard is the Poincaré section (default: the relabeling one).
+        rtol, atol: solve_ivp's tolerances.
     """
 
     def __init__(self, robot: Robot, ground: Ground, controller: Controller,
                  max_step_duration: float = 3.0, min_hip_height: float = 0.5,
                  section: str | None = None, rtol: float = 1e-11, atol: float = 1e-11):
         self.robot, self.ground, self.controller = robot, ground, controller
-        self.dynamics = Dynamics(robot, np.column_stack([ground.forward, ground.lateral, ground.normal]))
-        self.domains = build_domains(robot)
-        relabeling = relabeling_domain(self.domains)
-        self.first_domain = self.domains[relabeling.next]
-        self.section = self.domains[section] if section else relabeling
+        self.dynamics = Dynamics(robot, ground.axes)
+        self.domains = robot.domains
+        self.first_domain = robot.first_domain
         if section and section not in self.domains:
             raise ModelError(f"unknown section domain '{section}'; domains: {', '.join(self.domains)}")
+        self.section = self.domains[section] if section else robot.relabeling_domain
         self.max_step_duration, self.min_hip_height = max_step_duration, min_hip_height
         self.rtol, self.atol = rtol, atol
         self._kinematics = robot.model.createData()
@@ -259,13 +116,13 @@ class HybridModel:
     def _split(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return y[: self.robot.nq], y[self.robot.nq:]
 
-    def _torques(self, t: float, q: np.ndarray, v: np.ndarray, step: int, t0: float) -> np.ndarray:
-        x = ControlInput(t=t, q=q, v=v, stance="left" if step % 2 == 0 else "right", step=step, step_time=t - t0)
-        return self.robot.B @ self.controller.torques(x)
+    def _input(self, domain: Domain, t: float, q: np.ndarray, v: np.ndarray, step: int, step_time: float) -> ControlInput:
+        return ControlInput(t, q, v, "left" if step % 2 == 0 else "right", step, step_time, domain)
 
     def constrained(self, domain: Domain, t: float, q, v, step: int = 0, t0: float = 0.0):
         """(acceleration, multipliers) in a domain."""
-        return self.dynamics.constrained_acceleration(q, v, self._torques(t, q, v, step, t0), domain.constraints)
+        tau = self.robot.B @ self.controller.torques(self._input(domain, t, q, v, step, t - t0))
+        return self.dynamics.constrained_acceleration(q, v, tau, domain.constraints)
 
     def flow(self, t: float, y: np.ndarray, domain: Domain, step: int = 0, t0: float = 0.0) -> np.ndarray:
         """dy/dt of y = (q, v) in a domain."""
@@ -278,22 +135,22 @@ class HybridModel:
         pin.framesForwardKinematics(self.robot.model, self._kinematics, q)
         return self._kinematics.oMf[frame_id].translation
 
+    def _offset_from_stance(self, domain: Domain, q: np.ndarray, frame_id: int) -> np.ndarray:
+        """A frame's position relative to the domain's first contact (the stance contact), world axes."""
+        pin.framesForwardKinematics(self.robot.model, self._kinematics, q)
+        return self._kinematics.oMf[frame_id].translation - self._kinematics.oMf[domain.contacts[0].frame_id].translation
+
     def foot_height(self, domain: Domain, q: np.ndarray) -> float:
-        """Height of the guard's foot above the ground plane through the domain's first contact, m.
+        """Height of the guard's contact point above the ground plane through the domain's first
+        contact, m.
 
         Measured from the stance contact, not the world origin, so the guard depends on the joint
         coordinates alone and the return map on section coordinates is well defined off the section.
         """
-        pin.framesForwardKinematics(self.robot.model, self._kinematics, q)
-        landing = self._kinematics.oMf[domain.guard.frame_id].translation
-        stance = self._kinematics.oMf[domain.contacts[0].frame_id].translation
-        return float(self.ground.normal @ (landing - stance))
+        return float(self.ground.normal @ self._offset_from_stance(domain, q, domain.guard.frame_id))
 
     def _foot_ahead(self, domain: Domain, q: np.ndarray) -> float:
-        pin.framesForwardKinematics(self.robot.model, self._kinematics, q)
-        landing = self._kinematics.oMf[domain.guard.frame_id].translation
-        stance = self._kinematics.oMf[domain.contacts[0].frame_id].translation
-        return float(self.ground.forward @ (landing - stance))
+        return float(self.ground.forward @ self._offset_from_stance(domain, q, domain.guard.frame_id))
 
     def _guard_events(self, domain: Domain, step: int, t0: float) -> tuple[Callable | None, Callable]:
         """(arming event or None, guard event) of a domain, as solve_ivp event functions."""
@@ -333,10 +190,38 @@ class HybridModel:
         fallen.terminal, fallen.direction = True, -1.0
         return fallen
 
-    def _integrate(self, domain: Domain, until, y0: np.ndarray, t0: float, t_end: float, step: int, t_step: float):
-        """Integrate a domain's flow from (t0, y0) to the terminal event `until`; a fall raises `Fall`."""
+    # ------------------------------------------------------------------------ swing clearance
+    def _swing_points(self, domain: Domain) -> list[tuple[str, int]]:
+        """(label, frame) of the contact points whose clearance the domain must keep: those of a leg it
+        does not hold (none with the scuffing exemption)."""
+        if self.robot.scuffing_exemption:
+            return []
+        return [(f"{leg} {c.name}", c.frame_id) for leg in LEGS if not domain.holds(leg)
+                for c in self.robot.legs[leg].contacts]
+
+    def _swing_extremum_events(self, frames: list[int]) -> list[Callable]:
+        """Non-terminal events where a swing contact point's normal velocity vanishes: its height's
+        local minima and maxima, which the clearance needs exactly (solver steps may miss a dip)."""
+        nq, data = self.robot.nq, self._kinematics
+
+        def event(frame_id: int):
+            def vertical_rate(t, y, *args):
+                pin.forwardKinematics(self.robot.model, data, y[:nq], y[nq:])
+                velocity = pin.getFrameVelocity(self.robot.model, data, frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+                return float(self.ground.normal @ velocity.linear)
+            return vertical_rate
+        return [event(f) for f in frames]
+
+    def _heights(self, domain: Domain, frames: list[int], q: np.ndarray) -> np.ndarray:
+        return np.array([self.ground.normal @ self._offset_from_stance(domain, q, f) for f in frames])
+
+    # ------------------------------------------------------------------------- integration
+    def _integrate(self, domain: Domain, until, y0: np.ndarray, t0: float, t_end: float, step: int, t_step: float,
+                   observers: tuple[Callable, ...] = ()):
+        """Integrate a domain's flow from (t0, y0) to the terminal event `until`, with non-terminal
+        `observers` located on the way; a fall raises `Fall`."""
         sol = solve_ivp(self.flow, (t0, t_end), y0, method="DOP853", rtol=self.rtol, atol=self.atol,
-                        events=(until, self._fallen_event()), args=(domain, step, t_step))
+                        events=(until, self._fallen_event(), *observers), args=(domain, step, t_step))
         if not sol.success:
             raise Fall(f"integration failed in domain '{domain.name}': {sol.message}", float(sol.t[-1]))
         if sol.t_events[1].size:
@@ -360,7 +245,7 @@ class HybridModel:
         checks: list[Check] = []
         v_plus = v_minus
         if domain.relabel:
-            self.controller.on_impact(ControlInput(t, q, v_minus, "left" if step % 2 == 0 else "right", step, 0.0))
+            self.controller.on_impact(self._input(domain, t, q, v_minus, step, 0.0))
         if domain.impact is not None:
             v_plus, impulse = self.dynamics.impact(q, v_minus, domain.impact)
             checks += constraint_checks(domain.impact, split_multipliers(domain.impact, impulse),
@@ -386,24 +271,34 @@ class HybridModel:
         """
         domain, stop = start or self.first_domain, stop or self.section
         if domain is self.first_domain:  # a step starts just after a relabeling impact
-            self.controller.on_footstrike(ControlInput(t0, q, v, "left" if step % 2 == 0 else "right", step, 0.0))
+            self.controller.on_footstrike(self._input(domain, t0, q, v, step, 0.0))
         t, t_end = t0, t0 + self.max_step_duration
         record = HybridStep(q, v, q, v, q, v, 0.0, 0.0)
         worst: dict[str, tuple[float, Check, float, str]] = {}
+        swing: list[tuple[float, np.ndarray, str]] = []  # (t, heights of the swing contact points, domain)
         y = np.concatenate([q, v])
         while True:
             arm, guard = self._guard_events(domain, step, t0)
+            points = self._swing_points(domain)
+            frames = [frame for _, frame in points]
+            observers = tuple(self._swing_extremum_events(frames))
             t_phase = t
             solutions = []
             if arm is not None and arm(t, y) <= 0:  # not armed yet: first integrate until it is
-                sol, t, y = self._integrate(domain, arm, y, t, t_end, step, t0)
+                sol, t, y = self._integrate(domain, arm, y, t, t_end, step, t0, observers)
                 solutions.append(sol)
-            sol, t, y = self._integrate(domain, guard, y, t, t_end, step, t0)
+            sol, t, y = self._integrate(domain, guard, y, t, t_end, step, t0, observers)
             solutions.append(sol)
             record.phases.append(Phase(domain.name, t_phase, t))
             for s in solutions:
                 for ti, yi in zip(s.t, s.y.T):
                     self._check_phase(domain, ti, yi, step, t0, record, worst)
+                if frames:
+                    samples = [(ti, yi) for ti, yi in zip(s.t, s.y.T)]
+                    samples += [(ti, yi) for times, states in zip(s.t_events[2:], s.y_events[2:])
+                                for ti, yi in zip(times, states)]
+                    swing += [(ti, self._heights(domain, frames, yi[: self.robot.nq]), domain.name, points)
+                              for ti, yi in samples]
             q_minus, v_minus = self._split(y)
             if domain.name == stop.name:
                 record.q_minus, record.v_minus = q_minus, v_minus
@@ -418,12 +313,27 @@ class HybridModel:
             if domain.relabel:
                 break
             domain = self.domains[domain.next]
+        if swing:
+            self._check_clearance(swing, record, worst)
         record.q_next, record.v_next = q_plus, v_plus
         record.duration = t - t0
         record.margins = {name: margin for name, (margin, *_rest) in worst.items()}
         record.violations = [Violation(step, when, where, check.quantity, check.value, check.limit, check.margin)
                              for margin, check, when, where in worst.values() if margin <= 0]
         return record
+
+    def _check_clearance(self, swing: list, record: HybridStep, worst: dict) -> None:
+        """Swing-foot clearance over the step (eq. 28): for each swing contact point the lowest height
+        between its lift-off and its footstrike (`admissibility.swing_clearance`), from the samples
+        (t, heights, domain, points) in time order; the step keeps the lowest."""
+        swing.sort(key=lambda sample: sample[0])
+        heights = np.array([h for _, h, _, _ in swing])  # (samples, points)
+        clearances = [swing_clearance(heights[:, i]) for i in range(heights.shape[1])]
+        point = int(np.argmin(clearances))
+        record.swing_clearance = clearances[point]
+        at = int(np.argmin(np.abs(heights[:, point] - record.swing_clearance)))
+        t, _, domain, points = swing[at]
+        _keep_worst(worst, clearance_check(points[point][0], record.swing_clearance), t, domain)
 
     def _check_phase(self, domain: Domain, t: float, y: np.ndarray, step: int, t0: float,
                      record: HybridStep, worst: dict) -> None:
@@ -442,7 +352,7 @@ class HybridModel:
     # ------------------------------------------------------------------------------ Poincaré
     def state(self, x: np.ndarray, domain: Domain | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The full state of section coordinates x in `domain` (default: the section domain)."""
-        return constrained_state(self.robot, self.dynamics, (domain or self.section).constraints, x)
+        return self.dynamics.section_state(x, (domain or self.section).constraints)
 
     def return_map(self, x_minus: np.ndarray) -> np.ndarray:
         """Poincaré map on the section (the section domain's guard): section coordinates just before

@@ -1,4 +1,4 @@
-"""Rerun recordings of MuJoCo runs: geometry, poses, joint angles, torques, contact forces, footstrikes.
+"""Rerun recordings of MuJoCo runs: geometry, poses, joint angles, torques, contact forces, events.
 
 Everything is sent in columns after the run (no logging inside the simulation loop), on the
 `sim_time` timeline (seconds of simulation time). Entity layout:
@@ -8,8 +8,9 @@ Everything is sent in columns after the run (no logging inside the simulation lo
   world/robot/<body>/<geom>       its geoms (static shapes in the body frame)
   joints/<joint>                  joint positions, rad or m
   torques/<actuator>              actuator torques, N m
-  contact/<leg>/normal_force      foot normal force, N
+  contact/<leg>/<point>/normal_force   each contact point's normal force, N
   events/footstrike               one text entry per footstrike
+  events/contact                  every other event (onsets, lift-offs, joint guards, scuffs)
 """
 
 from __future__ import annotations
@@ -20,9 +21,10 @@ import mujoco
 import numpy as np
 import rerun as rr
 
-from bipedsim.robot import LEGS
-from bipedsim.sim import RunResult, Simulation
-from bipedsim.terrain import FLOOR_GEOM
+from bipedsim.engines.mujoco.loop import Simulation
+from bipedsim.engines.mujoco.records import RunResult
+from bipedsim.model.domains import other_leg
+from bipedsim.model.sources import FLOOR_GEOM
 
 TIMELINE = "sim_time"
 FLOOR_HALF_SIZE = (50.0, 2.0, 0.005)  # m: the visual extent of the infinite floor plane
@@ -87,21 +89,25 @@ def write_recording(path: Path, sim: Simulation, result: RunResult, scenario_nam
     for a in range(m.nu):
         name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a)
         rec.send_columns(f"torques/{name}", indexes=time_column, columns=rr.Scalars.columns(scalars=samples["ctrl"][:, a]))
-    for i, leg in enumerate(LEGS):
-        rec.send_columns(f"contact/{leg}/normal_force", indexes=time_column,
+    for i, point in enumerate(sim.ids.contact_points):
+        rec.send_columns(f"contact/{point.leg}/{point.name}/normal_force", indexes=time_column,
                          columns=rr.Scalars.columns(scalars=samples["normal_force"][:, i]))
 
     if result.steps:
         names = robot.section_names
-        texts = [f"step {r.index}: {_OTHER_LEG[r.stance]} foot strikes; pre-impact "
+        texts = [f"step {r.index}: {other_leg(r.stance)} foot strikes; pre-impact "
                  + ", ".join(f"{n} = {x:.4f}" for n, x in zip(names, r.pre_impact)) for r in result.steps]
         rec.send_columns("events/footstrike", indexes=[rr.TimeColumn(TIMELINE, duration=[r.time for r in result.steps])],
                          columns=rr.TextLog.columns(text=texts, level=["INFO"] * len(texts)))
+    others = [e for e in result.events if e.guard_of != robot.relabeling_domain.name]
+    if others:
+        texts = [f"step {e.step}: {e.what} {e.kind.replace('_', '-')}" + (" (scuff)" if e.scuff else "")
+                 + (f", guard of {e.guard_of}" if e.guard_of else "") for e in others]
+        rec.send_columns("events/contact", indexes=[rr.TimeColumn(TIMELINE, duration=[e.time for e in others])],
+                         columns=rr.TextLog.columns(text=texts, level=["WARN" if e.scuff else "INFO" for e in others]))
     if result.fell:
         rec.set_time(TIMELINE, duration=result.sim_time)
         rec.log("events/fall", rr.TextLog(result.fall_reason, level="WARN"))
     rec.flush()
     rec.disconnect()
 
-
-_OTHER_LEG = {"left": "right", "right": "left"}

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bipedsim.dynamics import Constraint, FrameContact, JointLock
+from bipedsim.model.constraints import Constraint, FrameContact, JointLock
 
 
 @dataclass(frozen=True)
@@ -87,3 +87,23 @@ def constraint_checks(constraints: tuple[Constraint, ...], parts: list[np.ndarra
 def liftoff_check(c: FrameContact, normal_speed: float) -> Check:
     """A released contact must leave the ground after an impact (sec. 4.6): normal speed > 0."""
     return Check(f"{c.label}: lift-off speed after the impact (sec. 4.6)", normal_speed, 0.0, normal_speed)
+
+
+def swing_clearance(heights: np.ndarray) -> float:
+    """How close a swing foot came to the ground between lift-off and footstrike, m: the lowest height
+    between its first and last local maxima (a mid-swing dip: gait analysis's minimum toe clearance),
+    which is its apex when it rises once and falls once. `heights` in time order, with the local
+    extrema among them; the foot's own rise from lift-off and its descent to the strike, where the
+    height must vanish, are left out. NaN for no samples."""
+    h = np.asarray(heights, dtype=float)
+    if not h.size:
+        return math.nan
+    interior = np.flatnonzero((h[1:-1] >= h[:-2]) & (h[1:-1] > h[2:])) + 1
+    if not interior.size:
+        return float(h.max())
+    return float(h[interior[0]:interior[-1] + 1].min())
+
+
+def clearance_check(label: str, clearance: float) -> Check:
+    """The swing foot stays above the ground (the unilateral constraint h(q) > 0 of tutorial eq. 28)."""
+    return Check(f"{label}: swing-foot clearance (eq. 28)", clearance, 0.0, clearance)

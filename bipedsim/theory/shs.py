@@ -24,8 +24,11 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
+from bipedsim.analysis.poincare import find_fixed_point, jacobian, sorted_eigenvalues
 from bipedsim.errors import SimulationError
-from bipedsim.poincare import find_fixed_point, jacobian, sorted_eigenvalues
+from bipedsim.numerics import newton
+from controllers.base import ControlInput
+from controllers.shs import SHSController
 
 _TOLERANCE = 1e-12  # solve_ivp rtol and atol
 _JACOBIAN_STEP = 1e-6
@@ -292,30 +295,35 @@ class HipZeroDynamics:
     its outputs at zero, in the hip's coordinates (x, y) relative to the stance foot (Example 19;
     equivalent to (q1, q2) by Proposition 6): x forward, y from the hip out to the stance foot (the
     paper's alternating frame). `acceleration` is its vector field (x_ddot, y_ddot), obtained from the
-    full model: the state on the zero dynamics manifold is rebuilt (stance leg by inverse kinematics,
-    swing leg mirrored, torso and knees at their targets) and the controller's torques applied."""
+    full model in single support (the robot's first domain): the state on the zero dynamics manifold
+    is rebuilt (stance leg by inverse kinematics, swing leg mirrored, torso and knees at their
+    targets) and the controller's torques applied. The robot's roles (torso_pitch, each leg's hip_roll
+    and hip_pitch) say which section coordinates these are."""
 
     def __init__(self, robot, controller):
-        from bipedsim.hybrid import constrained_state  # bipedsim.hybrid imports the controllers
-
         self.robot, self.controller = robot, controller
-        self._constrained_state = constrained_state
-        names = robot.section_names
-        self._index = {n: i for i, n in enumerate(names[:len(names) // 2])}
-        self._n = len(names) // 2
+        self.domain = robot.first_domain
+        self._n = len(robot.section)
+        section = lambda role, leg=None: robot.section_index(robot.role(role, "the SHS zero dynamics", leg))
+        self._torso_pitch = section("torso_pitch")
+        self._stance = [section("hip_roll", "left"), section("hip_pitch", "left")]
+        self._swing = [section("hip_roll", "right"), section("hip_pitch", "right")]
         self._hip = controller.hip_point
         self._stance_foot = robot.legs["left"].frame_id
 
     def _section(self, stance: np.ndarray, stance_rates: np.ndarray) -> np.ndarray:
         """Section coordinates on the manifold from the stance leg's (roll, pitch) and their rates."""
-        i, n, pitch = self._index, self._n, self.controller.params["pitch"]
+        n, pitch = self._n, self.controller.params["pitch"]
         x = np.zeros(2 * n)
-        x[i["theta_p"]] = pitch
-        x[i["roll_stance"]], x[i["pitch_stance"]] = stance
-        x[i["roll_swing"]], x[i["pitch_swing"]] = -stance[0], -stance[1] - 2 * pitch
-        x[n + i["roll_stance"]], x[n + i["pitch_stance"]] = stance_rates
-        x[n + i["roll_swing"]], x[n + i["pitch_swing"]] = -stance_rates[0], -stance_rates[1]
+        x[self._torso_pitch] = pitch
+        x[self._stance] = stance
+        x[self._swing] = -stance[0], -stance[1] - 2 * pitch
+        x[[n + i for i in self._stance]] = stance_rates
+        x[[n + i for i in self._swing]] = -stance_rates[0], -stance_rates[1]
         return x
+
+    def _full_state(self, stance: np.ndarray, stance_rates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.controller.dynamics.section_state(self._section(stance, stance_rates), self.domain.constraints)
 
     def _hip_state(self, q_full, v_full) -> tuple[np.ndarray, np.ndarray]:
         dynamics = self.controller.dynamics
@@ -325,31 +333,19 @@ class HipZeroDynamics:
 
     def state(self, q: np.ndarray, q_dot: np.ndarray):
         """The full relabeled state (q, v) on the manifold with hip coordinates q and rates q_dot."""
-        dynamics, constraints = self.controller.dynamics, self.controller.constraints
-        stance = np.zeros(2)
-        for _ in range(20):  # Newton on the stance leg's roll and pitch
-            full = self._constrained_state(self.robot, dynamics, constraints, self._section(stance, np.zeros(2)))
-            error = self._hip_state(*full)[0] - q
-            if np.abs(error).max() < 1e-12:
-                break
-            J = np.column_stack([
-                (self._hip_state(*self._constrained_state(self.robot, dynamics, constraints,
-                                                          self._section(stance + 1e-7 * e, np.zeros(2))))[0] - q - error) / 1e-7
-                for e in np.eye(2)])
-            stance = stance - np.linalg.solve(J, error)
-        rates = np.linalg.solve(np.column_stack([
-            self._hip_state(*self._constrained_state(self.robot, dynamics, constraints, self._section(stance, e)))[1]
-            for e in np.eye(2)]), q_dot)
-        return self._constrained_state(self.robot, dynamics, constraints, self._section(stance, rates))
+        stance = newton(lambda angles: self._hip_state(*self._full_state(angles, np.zeros(2)))[0] - q, np.zeros(2),
+                        tol=1e-12, forward=True, error=SimulationError,
+                        what=f"the SHS zero dynamics' stance leg for hip coordinates {np.round(q, 6).tolist()}").x
+        rates = np.linalg.solve(np.column_stack([self._hip_state(*self._full_state(stance, e))[1] for e in np.eye(2)]),
+                                q_dot)
+        return self._full_state(stance, rates)
 
     def acceleration(self, q: np.ndarray, q_dot: np.ndarray) -> np.ndarray:
         """(x_ddot, y_ddot) of the zero dynamics at hip coordinates q and rates q_dot."""
-        from controllers.base import ControlInput
-
         q_full, v_full = self.state(q, q_dot)
         controller, dynamics = self.controller, self.controller.dynamics
-        u = controller.torques(ControlInput(0.0, q_full, v_full, "left", 0, 0.0))
-        a, _ = dynamics.constrained_acceleration(q_full, v_full, self.robot.B @ u, controller.constraints)
+        u = controller.torques(ControlInput(0.0, q_full, v_full, "left", 0, 0.0, self.domain))
+        a, _ = dynamics.constrained_acceleration(q_full, v_full, self.robot.B @ u, self.domain.constraints)
         J, drift = dynamics.jacobian_and_drift(q_full, v_full, (self._hip,))
         hip = J @ a + drift
         return np.array([hip[0], -hip[1]])
@@ -361,9 +357,7 @@ def scissor_zero_dynamics(robot, x0: float, y0: float, pitch: float, c1: float =
     leaning `pitch`, as a step-start hybrid system in hip coordinates: steps from (-x0, y0) to the
     circle of eq. 29 with Example 27's impact (x_dot+, y_dot+) = (c1 x_dot-, -c2 y_dot-). An SHS for
     pitch = 0 and c1 = c2 = 1 (Proposition 20). Returns the system and its vector field's source."""
-    from controllers import CONTROLLERS  # the controllers import bipedsim modules
-
-    controller = CONTROLLERS["shs"](robot, {"x0": x0, "y0": y0, "pitch": pitch, "swing": "scissor"})
+    controller = SHSController(robot, {"x0": x0, "y0": y0, "pitch": pitch, "swing": "scissor"})
     dynamics = HipZeroDynamics(robot, controller)
     system = StepStartHybridSystem(dynamics.acceleration, np.array([-x0, y0]), circle_guard(x0, y0),
                                    lambda v: np.array([c1 * v[0], -c2 * v[1]]), odd=1, tolerance=1e-9)

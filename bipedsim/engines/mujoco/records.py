@@ -1,0 +1,145 @@
+"""What a MuJoCo run leaves behind: a record per step, its events, the sampled trajectory, the outcome."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+ONSET, LIFT_OFF, JOINT = "onset", "lift_off", "joint"
+"""Event kinds: a contact point's contact begins or ends, a joint reaches a domain guard's value."""
+
+
+@dataclass(frozen=True)
+class StopRules:
+    """When a run ends early.
+
+    Attributes:
+        min_hip_height: hip height above the ground below which the walker has fallen, m.
+        max_step_duration: a step longer than this is a stall, s.
+        max_torso_tilt: angle between the torso's z axis and the ground normal beyond which the walker
+            has fallen, rad (robots with a torso site only).
+    """
+
+    min_hip_height: float = 0.5
+    max_step_duration: float = 3.0
+    max_torso_tilt: float = 1.0
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something that happened in a MuJoCo run, with the state just before it.
+
+    Attributes:
+        kind: ONSET, LIFT_OFF or JOINT.
+        what: the physical leg and contact point ('right foot'), or the joint (relabeled frame).
+        time: s.
+        step: index of the step it happened in (-1: a pre-impact start's first footstrike, which begins step 0).
+        state: relabeled section coordinates just before the event: for the footstrike the aligned
+            contact onset, for other onsets the onset extrapolated from the last contact-free control
+            tick, for lift-offs the last control tick in contact, for joints the crossing interpolated
+            between two control ticks (cubic Hermite in positions, velocities and accelerations).
+        guard_of: the domain whose guard the event is (robot.toml), or None.
+        scuff: a swing contact point touched the ground before its footstrike.
+    """
+
+    kind: str
+    what: str
+    time: float
+    step: int
+    state: np.ndarray
+    guard_of: str | None = None
+    scuff: bool = False
+
+
+@dataclass
+class StepRecord:
+    """One step of a MuJoCo run: the single-support phase on `stance` and the footstrike that ends it.
+
+    Attributes:
+        index: step number, from 0.
+        stance: physical stance leg during the step.
+        time: footstrike time (the relabeling domain's guard), s.
+        pre_impact: relabeled section coordinates just before the footstrike.
+        post_impact: relabeled section coordinates once the impact that began the step had settled
+            (former stance foot off the ground, landing foot at rest); NaN if it never settled.
+        period: time since the previous footstrike (or the start), s.
+        step_length: distance from stance to landing foot along the ground, m.
+        step_width: lateral distance between the feet at the footstrike, m.
+        speed: hip displacement along the ground divided by the period, m/s.
+        min_normal_force: smallest stance-leg normal force in single support, N.
+        max_friction_ratio: largest |f_tangential| / f_normal of the stance leg in single support.
+        peak_torque: largest |u| of any actuator during the step, N m.
+        energy: mechanical energy just before the footstrike, J (potential from the world origin).
+        double_support: time from the step's start until the former stance foot lifted off, s.
+        swing_clearance: how close the swing leg's contact geoms came to the floor between lift-off and
+            footstrike (`bipedsim.dynamics.admissibility.swing_clearance` of their distance to the
+            floor at each control tick), m; negative: they passed through it (scuffing exemption).
+        swing_scuffs: contacts of the swing leg with the floor before its footstrike.
+    """
+
+    index: int
+    stance: str
+    time: float
+    pre_impact: np.ndarray
+    post_impact: np.ndarray
+    period: float
+    step_length: float
+    step_width: float
+    speed: float
+    min_normal_force: float
+    max_friction_ratio: float
+    peak_torque: float
+    energy: float
+    double_support: float
+    swing_clearance: float
+    swing_scuffs: int
+
+
+class Trajectory:
+    """States sampled during a run for recording: time, qpos, ctrl, body poses, foot normal forces."""
+
+    def __init__(self, force_adr: list[int], normal: np.ndarray):
+        self._force_index = np.array([[adr + 1, adr + 2, adr + 3] for adr in force_adr])  # per point: f_x, f_y, f_z
+        self._normal = normal
+        self.samples: dict[str, list] = {k: [] for k in ("time", "qpos", "ctrl", "xpos", "xquat", "normal_force")}
+
+    def add(self, t: float, qpos: np.ndarray, d: mujoco.MjData) -> None:
+        """Append the state at t (positions and contact forces of `d` belong to t, see the loop's doc)."""
+        s = self.samples
+        s["time"].append(t)
+        s["qpos"].append(qpos)
+        s["ctrl"].append(d.ctrl.copy())
+        s["xpos"].append(d.xpos[1:].copy())
+        s["xquat"].append(d.xquat[1:].copy())
+        s["normal_force"].append(-(d.sensordata[self._force_index] @ self._normal))  # the floor pushes up
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.array(v) for k, v in self.samples.items()}
+
+
+@dataclass
+class RunResult:
+    """The outcome of a MuJoCo run: its steps, every event, and how it ended."""
+
+    steps: list[StepRecord]
+    events: list[Event]
+    fell: bool
+    fall_reason: str | None
+    sim_time: float
+    wall_time: float
+    trajectory: Trajectory | None
+
+
+class StepAccumulator:
+    """What the loop gathers during one step for its record."""
+
+    def __init__(self, start_time: float, hip_W: np.ndarray, n_section: int, settle_speed: float):
+        self.start_time, self.hip_W = start_time, hip_W
+        self.post_impact = np.full(n_section, np.nan)
+        self.settle_speed: float | None = settle_speed  # None once the post-impact state is taken
+        self.double_support = np.nan
+        self.min_normal_force, self.max_friction_ratio, self.peak_torque = np.inf, 0.0, 0.0
+        self.swing_heights: list[np.ndarray] = []  # per control tick after lift-off: each swing point's height
+        self.scuffs = 0

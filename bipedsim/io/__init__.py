@@ -1,0 +1,1 @@
+"""Output: rerun recordings of MuJoCo runs."""

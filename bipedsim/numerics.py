@@ -1,0 +1,105 @@
+"""Newton's method with a finite-difference Jacobian: the one solver behind levelled feet, states on
+a zero dynamics manifold, the SHS ally's hip coordinates and Poincaré fixed points.
+
+A residual is any function x -> r(x) with as many outputs as inputs. Each iteration computes the
+Jacobian, stops when max |r| < tol, and otherwise takes the Newton step, halved while it does not
+reduce the residual (at most `halvings` times; 0: the plain step) or while the residual cannot be
+evaluated there (a `BipedsimError`: a walker that falls).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from bipedsim.errors import BipedsimError
+
+Residual = Callable[[np.ndarray], np.ndarray]
+
+
+def central_difference_jacobian(f: Residual, x: np.ndarray, step: float) -> np.ndarray:
+    """df/dx at x by central differences with step `step` in every coordinate."""
+    columns = []
+    for i in range(len(x)):
+        dx = np.zeros_like(x)
+        dx[i] = step
+        columns.append((f(x + dx) - f(x - dx)) / (2 * step))
+    return np.column_stack(columns)
+
+
+@dataclass(frozen=True)
+class NewtonSolution:
+    """A root: x, max |r(x)|, the iterations taken and (if asked for) the Jacobian at x."""
+
+    x: np.ndarray
+    residual: float
+    iterations: int
+    jacobian: np.ndarray | None
+
+
+def newton(residual: Residual, x0: np.ndarray, *, tol: float, max_iterations: int = 20, step: float = 1e-7,
+           forward: bool = False, jacobian: Callable[[np.ndarray], np.ndarray] | None = None,
+           final_jacobian: bool = False, halvings: int = 0,
+           error: type[BipedsimError] = BipedsimError, what: str = "Newton's method",
+           show: Callable[[np.ndarray], str] | None = None) -> NewtonSolution:
+    """Solve residual(x) = 0 from x0.
+
+    Args:
+        tol: convergence when max |residual| < tol.
+        step: finite-difference step of the Jacobian (unless `jacobian` is given).
+        forward: forward differences (one residual per coordinate, for costly residuals) instead of
+            central ones.
+        jacobian: d residual / dx at x, if it is better computed otherwise.
+        final_jacobian: compute the Jacobian at the root too (it is in the solution; else None).
+        halvings: how often a step that does not reduce the residual is halved (see the module doc).
+        error, what, show: the exception raised on failure, the name of the solve in its message, and
+            how an iterate is written there (default: the array itself).
+
+    Raises:
+        error: no convergence within `max_iterations`, no step that reduces the residual, or (without
+            halvings) a residual that cannot be evaluated. The message names the iterate and residual.
+    """
+    show = show or (lambda x: np.array2string(x, precision=6))
+    x = np.asarray(x0, dtype=float)
+    try:
+        r = residual(x)
+        for iteration in range(1, max_iterations + 1):
+            converged = np.abs(r).max() < tol
+            if converged and not final_jacobian:
+                return NewtonSolution(x, float(np.abs(r).max()), iteration - 1, None)
+            if jacobian is not None:
+                J = jacobian(x)
+            elif forward:
+                J = np.column_stack([(residual(x + step * e) - r) / step for e in np.eye(len(x))])
+            else:
+                J = central_difference_jacobian(residual, x, step)
+            if converged:
+                return NewtonSolution(x, float(np.abs(r).max()), iteration - 1, J)
+            dx = np.linalg.solve(J, -r)
+            if not halvings:
+                x = x + dx
+                r = residual(x)
+                continue
+            for _ in range(halvings):
+                x_new = x + dx
+                try:
+                    r_new = residual(x_new)
+                    if np.abs(r_new).max() < np.abs(r).max():
+                        break
+                except BipedsimError:
+                    r_new = np.full(len(r), np.inf)
+                dx = dx / 2
+            if not np.isfinite(r_new).all():
+                raise error(f"{what} found no step from x = {show(x)} that reduces the residual "
+                            f"{np.abs(r).max():.3g}")
+            x, r = x_new, r_new
+    except np.linalg.LinAlgError as exc:
+        raise error(f"{what}: singular Jacobian at x = {show(x)}") from exc
+    except BipedsimError as exc:
+        if isinstance(exc, error) and str(exc).startswith(what):
+            raise
+        raise error(f"{what} failed at x = {show(x)}: {exc}") from exc
+    raise error(f"{what} did not converge in {max_iterations} iterations: x = {show(x)}, residual "
+                f"{np.abs(r).max():.3g} (tolerance {tol:g})")
