@@ -1,10 +1,11 @@
-# Two entry points on a fresh machine: `make demo` and `make test` (each sets up .venv first).
+# Two entry points on a fresh machine: `make demo` and `make test` (each sets up .venv first);
+# `make check` is the fast tier for the inner loop (no 300-step walks, no slow analyses).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 SCENARIO ?= compass-passive-slope
 
-.PHONY: demo test benchmark clean
+.PHONY: demo test check benchmark clean
 
 $(BIN)/bipedsim: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -17,6 +18,9 @@ demo: $(BIN)/bipedsim
 
 test: $(BIN)/bipedsim
 	$(BIN)/python -m pytest
+
+check: $(BIN)/bipedsim
+	$(BIN)/python -m pytest -m "not slow"
 
 benchmark: $(BIN)/bipedsim
 	$(BIN)/python benchmarks/loop_overhead.py

@@ -149,6 +149,8 @@ def cmd_run(args) -> int:
         ("mean step period", _fmt(summary["mean_period_s"], "s")),
         ("min normal force", _fmt(summary["min_normal_force_N"], "N")),
         ("max friction ratio", f"{_fmt(summary['max_friction_ratio'])} (mu = {scenario.friction:g})"),
+        ("swing foot", f"{_fmt(summary['min_swing_clearance_m'], 'm')} clearance at least, {summary['swing_scuffs']} "
+                       f"scuffs" + (" (scuffing exemption: contact off until armed)" if summary["scuffing_exemption"] else "")),
         ("simulated / wall time", f"{_fmt(summary['sim_time_s'], 's')} / {_fmt(summary['wall_time_s'], 's', 3)}"),
     ]
     if summary["last_pre_impact"]:
@@ -202,8 +204,9 @@ def cmd_analyze(args) -> int:
         violations = results["hybrid"]["violations"]
         rows.append(("admissible (hybrid)", "yes" if not violations else
                      f"NO, {len(violations)} violation(s); first: {violations[0]}"))
-    print(f"{scenario.name}: period-one gait on the pre-impact section "
-          "(hybrid: at the impact guard; mujoco: at the contact onset)")
+    section = first["section_domain"]
+    print(f"{scenario.name}: period-one gait on the section at the guard of domain '{section}' "
+          "(hybrid: the rigid state there; mujoco: the state just before its event)")
     print(_table(rows))
     return 0
 

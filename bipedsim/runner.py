@@ -165,7 +165,7 @@ class Analysis:
         out = {
             "scenario": self.setup.scenario.name,
             "engine": self.engine,
-            "section": "pre_impact",
+            "section": "pre_impact" if self.section == self.setup.robot.relabeling_domain.name else "pre_event",
             "fixed_point": dict(zip(names, map(float, fp.x))),
             "neutral_coordinates": [names[i] for i in fp.neutral],
             "eigenvalues": [[float(w.real), float(w.imag)] for w in fp.eigenvalues],

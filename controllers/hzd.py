@@ -1,7 +1,7 @@
 """Hybrid zero dynamics: virtual constraints enforced by input-output linearization (tutorial sec. 5).
 
 Outputs y = h0(q) - h_d(theta) - h_c(theta) (eqs. 53, 66): h0 selects the controlled joints, h_d is a
-Bézier polynomial of the phase variable theta = c' q (`bipedsim.gait`), and h_c is the deadbeat
+Bézier polynomial of the phase variable theta = c' q (`controllers.bezier`), and h_c is the deadbeat
 correction of Morris & Grizzle (tutorial sec. 5.3, eq. 62): at each impact it takes the post-impact
 output error and its derivative and blends them to zero by `deadbeat_fraction` of the step, so the
 post-impact state lies on the zero dynamics manifold and that manifold is hybrid invariant

@@ -70,6 +70,7 @@ def test_output_jacobian_and_drift_are_the_outputs_derivatives(scenario, progres
     np.testing.assert_allclose(J @ a + drift, (dy_p - dy_m) / (2 * h), atol=1e-4)
 
 
+@pytest.mark.slow
 def test_the_hybrid_gait_is_stable_and_admissible(scenario):
     """With the torso leaning 0.15 rad forward and the rigid impact the hybrid model has an isolated,
     exponentially stable limit cycle (the asymmetries of sec. 4 turn the SHS's neutral energy stable)."""
@@ -116,6 +117,7 @@ def test_the_shs_zero_dynamics_has_periodic_orbits_with_an_eigenvalue_1(shs_orbi
     assert eigenvalues[0].real == pytest.approx(1.0, abs=1e-5) and abs(eigenvalues[1]) < 1
 
 
+@pytest.mark.slow
 def test_asymmetries_leave_one_limit_cycle_that_five_energies_reach(shs_orbit):
     """Example 27, Figs. 17-18: with the torso leaning 0.2 rad and c1 = c2 = 0.95 the zero dynamics has
     an isolated stable limit cycle, and walks that start with five different kinetic energies approach
@@ -140,6 +142,7 @@ SWEEPS = {"controller.params.pitch": ("0.1", "0.125", "0.15", "0.175", "0.2"),
           "controller.params.x0": ("0.14", "0.145", "0.15", "0.155", "0.16")}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", SWEEPS)
 def test_lean_and_step_length_select_distinct_stable_gaits(key):
     """Remark 31: each torso lean theta_p^d (and each x0 of eq. 59) gives its own stable limit cycle, which
@@ -153,6 +156,7 @@ def test_lean_and_step_length_select_distinct_stable_gaits(key):
     assert (differences > 0.01).all()
 
 
+@pytest.mark.slow
 def test_footprints_show_the_shs_symmetry_and_its_breaking(scenario, tmp_path):
     """Figs. 18-19 and Remark 30 from `bipedsim footprint`: the SHS ally's steps run from (-x0, y0) to
     (x0, y0) with its COM on average above the stance foot; the walker's COM is on average ahead of

@@ -1,4 +1,4 @@
-"""Gregg's hybrid reduction of the 3D compass (bipedsim.divider) against the 2D compass and against the
+"""Gregg's hybrid reduction of the 3D compass (bipedsim.theory.divider) against the 2D compass and against the
 3D walker (models/compass3d_divider) on the hybrid engine, the paper's search, and the footstrike and
 heading findings (models/compass3d_divider/README.md)."""
 

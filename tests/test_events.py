@@ -7,18 +7,20 @@ sections are conjugate, so they have the same nonzero eigenvalues and period."""
 import math
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from bipedsim.analysis.poincare import find_fixed_point
 from bipedsim.dynamics.admissibility import swing_clearance
 from bipedsim.engines.hybrid import HybridModel
-from bipedsim.engines.mujoco import Simulation
+from bipedsim.engines.mujoco import Simulation, StopRules
 from bipedsim.engines.mujoco.records import JOINT, LIFT_OFF, ONSET
 from bipedsim.model.domains import other_leg
 from bipedsim.model.robot import Robot
 from bipedsim.model.terrain import Ground
 from conftest import FIXTURES
 from controllers import CONTROLLERS
+from controllers.passive import PassiveController
 
 SLOPE = Ground(math.radians(3.0), 1.0)
 PRE_IMPACT = np.array([-0.32338856, 0.2186688, -1.4942049, -1.80567887])  # the rigid 3 deg gait
@@ -107,3 +109,58 @@ def test_without_the_scuffing_exemption_the_compass_scuffs_on_both_engines(tmp_p
     assert step.swing_clearance < -0.002 and clearance and clearance[0].margin < -0.002
     result = sim.run(*sim.section_state(PRE_IMPACT), 1, pre_impact=True)
     assert result.steps[0].swing_scuffs >= 1 if result.steps else any(e.scuff for e in result.events)
+
+
+class DomainRecorder(PassiveController):
+    """A passive controller that notes the active domain of every input it gets."""
+
+    def __init__(self, robot, params):
+        super().__init__(robot, params)
+        self.seen: list[tuple[float, str]] = []
+
+    def torques(self, x):
+        self.seen.append((x.t, x.domain.name))
+        return super().torques(x)
+
+
+def test_both_engines_give_controllers_the_active_domain(midswing):
+    """Until the swing leg passes the vertical the controller is told 'swing_behind', then 'swing_ahead':
+    on the hybrid engine every flow evaluation of the first phase comes before those of the second
+    (solve_ivp tries times past an event before it locates it) and the second's start at the
+    crossing; in MuJoCo each control tick has the domain of its time."""
+    hybrid_recorder, mujoco_recorder = DomainRecorder(midswing, {}), DomainRecorder(midswing, {})
+    hybrid = HybridModel(midswing, SLOPE, hybrid_recorder)
+    start = hybrid.reset(midswing.relabeling_domain, *hybrid.dynamics.section_state(PRE_IMPACT,
+                                                                                    midswing.relabeling_domain.constraints))
+    hybrid_recorder.seen.clear()
+    step = hybrid.step(*start[:2])
+    vertical = step.phases[0].t_end
+    names = [name for _, name in hybrid_recorder.seen]
+    switch = names.index("swing_ahead")
+    assert set(names[:switch]) == {"swing_behind"} and set(names[switch:]) == {"swing_ahead"}
+    assert min(t for t, name in hybrid_recorder.seen if name == "swing_ahead") == pytest.approx(vertical, abs=1e-12)
+    sim = Simulation(midswing, SLOPE, mujoco_recorder, control_period=0.001)
+    result = sim.run(*sim.section_state(PRE_IMPACT), 1, pre_impact=True)
+    crossing = next(e.time for e in result.events if e.guard_of == "swing_behind")
+    ticks = [(t, name) for t, name in mujoco_recorder.seen if 0.0 < t < result.steps[0].time]
+    assert {name for t, name in ticks if t < crossing} == {"swing_behind"}
+    assert {name for t, name in ticks if t > crossing + 0.001} == {"swing_ahead"}
+
+
+def test_each_contact_point_has_its_own_sensor_and_events():
+    """A foot with a heel and a toe: the biped dropped on its heels rocks onto its toes. Each contact
+    point's onset and lift-off is an event of its own; the toe's onset is the 'heel' domain's guard."""
+    robot = Robot(FIXTURES / "heel_toe_biped")
+    sim = Simulation(robot, Ground(0.0, 1.0), CONTROLLERS["passive"](robot, {}), control_period=0.001,
+                     stop=StopRules(min_hip_height=0.1, max_step_duration=0.3))
+    assert len(set(sim.ids.sensor_adr)) == 4
+    q = pin.neutral(robot.model)
+    q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(0.0, -0.1, 0.0)).coeffs()  # leaning back: heels first
+    result = sim.run(q, np.zeros(robot.nv), 1)
+    assert result.fell and result.fall_reason.startswith("no footstrike")  # it stands, rocking
+    first = {}
+    for e in result.events:
+        first.setdefault((e.kind, e.what), e)
+    assert {("onset", "left toe"), ("onset", "right toe"), ("lift_off", "left heel"), ("lift_off", "right heel")} <= set(first)
+    toe, heel = first["onset", "left toe"], first["lift_off", "left heel"]
+    assert toe.guard_of == "heel" and 0 < toe.time < heel.time and len(toe.state) == len(robot.section_names)

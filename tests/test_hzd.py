@@ -1,6 +1,7 @@
 """Hybrid zero dynamics on the compass (tutorial sec. 5): input-output linearization, a hybrid
 invariant zero dynamics manifold (deadbeat correction), and its restricted Poincaré map (Theorem 15)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -12,6 +13,7 @@ from bipedsim.engines.hybrid import HybridModel
 from bipedsim.analysis.poincare import find_fixed_point
 from bipedsim.model.terrain import Ground
 from bipedsim.analysis.zero_dynamics import RestrictedMap
+from bipedsim.model.constraints import FLAT, contact
 from controllers import CONTROLLERS
 from controllers.base import ControlInput
 
@@ -83,3 +85,22 @@ def test_restricted_map_decides_the_gait(hzd):
     assert magnitudes[0] == pytest.approx(abs(fp_z.eigenvalues[0]), abs=1e-5)
     assert magnitudes[1:].max() < 1e-3
     assert 0 < abs(fp_z.eigenvalues[0]) < 1  # a stable HZD gait
+
+
+def test_io_linearization_uses_the_active_domains_constraints(hzd):
+    """The decoupling matrix and drift come from the constraints of the domain in the controller's input:
+    with the stance foot held flat (its rotation held too) the output dynamics is still imposed, under
+    that domain's dynamics, and the torque differs from the point-foot domain's."""
+    robot, model, controller, _ = hzd
+    flat = dataclasses.replace(model.first_domain, name="stance foot flat",
+                               constraints=(contact(robot, "left", FLAT, support=(0.1, 0.1, 0.1, 0.1)),))
+    q, v = robot.state_from_section(np.array([0.1, -0.2, 0.0, 0.3]))
+    torques = {}
+    for domain in (model.first_domain, flat):
+        u = controller.torques(ControlInput(0.0, q, v, "left", 0, 0.0, domain))
+        a, _ = model.dynamics.constrained_acceleration(q, v, robot.B @ u, domain.constraints)
+        y, dy, J_y, ddh = controller.outputs(q, v)
+        theta_dot = v[robot.joint_index("theta_left")[1]]
+        np.testing.assert_allclose(J_y @ a - ddh * theta_dot**2, -1.0 / 0.1**2 * y - 2.0 / 0.1 * dy, atol=1e-8)
+        torques[domain.name] = u
+    assert abs(torques["stance foot flat"][0] - torques[model.first_domain.name][0]) > 1.0

@@ -105,6 +105,7 @@ def lean_decay_prediction(gait) -> float:
     return float(np.exp(-controller.params["alpha"] * np.trapezoid(1.0 / np.array(D_phi), times)))
 
 
+@pytest.mark.slow
 def test_the_3d_gait_is_the_2d_gait_plus_a_decaying_lean(gaits):
     """On the hybrid model: the sagittal part of the 3D fixed point is the 2D walker's; its eigenvalues
     are the 2D walker's, the lean's decay over a step and the reduction surface's exp(-epsilon T)."""
@@ -120,6 +121,7 @@ def test_the_3d_gait_is_the_2d_gait_plus_a_decaying_lean(gaits):
     np.testing.assert_allclose(np.sort(np.abs(walk3d.fixed_point.eigenvalues)), expected, atol=0.01)
 
 
+@pytest.mark.slow
 def test_mujoco_walks_the_2d_mujoco_gait_and_stands_up(gaits):
     """In MuJoCo: from a 0.05 rad lean the 3D walker's sagittal gait is the 2D walker's MuJoCo gait
     within 2 %, and the lean's deviation from the limit cycle shrinks by the hybrid lean factor per step."""

@@ -1,4 +1,4 @@
-"""Symmetric hybrid systems (bipedsim.shs) against the closed forms and tables of Razavi et al. 2017."""
+"""Symmetric hybrid systems (bipedsim.theory.shs) against the closed forms and tables of Razavi et al. 2017."""
 
 import json
 import math

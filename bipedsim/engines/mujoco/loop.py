@@ -43,6 +43,7 @@ the papers assume; then it is armed.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from typing import Callable
@@ -371,10 +372,14 @@ class Simulation:
                                                       len(records), step)
                     events += new_events
                     found_before = found
-                guard_event = self._guard_event(domain, found, new_events, previous, t, qpos, qvel, q, stance,
+                guard_event = self._guard_event(domain, new_events, previous, t, qpos, qvel, q, stance,
                                                 len(records), joint_armed)
                 if guard_event is not None:
-                    events.append(guard_event)
+                    if guard_event.kind == JOINT:
+                        events.append(guard_event)
+                    else:  # the contact event this tick recorded is the guard's
+                        events[len(events) - len(new_events) + new_events.index(guard_event)] = \
+                            dataclasses.replace(guard_event, guard_of=domain.name)
                     if domain is until:
                         return records, events, None
                     domain, joint_armed = robot.domains[domain.next], False
@@ -455,18 +460,18 @@ class Simulation:
                 new.append(Event(LIFT_OFF, self._name(i), when, step_index, self._section_of(qpos_e, qvel_e, stance)))
         return new
 
-    def _guard_event(self, domain: Domain, found, new_events: list[Event], previous, t, qpos, qvel, q,
+    def _guard_event(self, domain: Domain, new_events: list[Event], previous, t, qpos, qvel, q,
                      stance: str, step_index: int, joint_armed: bool) -> Event | None:
         """The active domain's guard event at this tick, if it fires (the footstrike is handled by the
-        loop): a contact point's onset, a held contact's lift-off, or an armed joint crossing its value."""
+        loop): one of this tick's contact events (a contact point's onset, a held contact's lift-off),
+        or an armed joint crossing its value (a new event)."""
         g = domain.guard
         physical = {"left": stance, "right": other_leg(stance)}
         if g.kind == "foot_height" and not domain.relabel or g.kind == "lift_off":
             leg, point, kind = (g.leg, g.point, ONSET) if g.kind == "foot_height" else \
                 (domain.constraints[g.contact].leg, domain.constraints[g.contact].point, LIFT_OFF)
             what = self._name(self._point_index(physical[leg], point))
-            event = next((e for e in new_events if e.kind == kind and e.what == what), None)
-            return None if event is None else Event(kind, what, event.time, step_index, event.state, guard_of=domain.name)
+            return next((e for e in new_events if e.kind == kind and e.what == what), None)
         if g.kind == "joint" and joint_armed and previous is not None:
             before, now = g.direction * (previous[4][g.q_index] - g.value), g.direction * (q[g.q_index] - g.value)
             if before < 0 <= now:
