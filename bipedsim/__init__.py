@@ -1,4 +1,4 @@
-"""bipedsim: hybrid-systems walking controllers on MuJoCo, with Pinocchio dynamics of the same MJCF."""
+"""bipedsim: hybrid-systems walking controllers on MuJoCo, with Pinocchio dynamics of the same robot source."""
 
 from pathlib import Path
 

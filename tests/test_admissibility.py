@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from bipedsim.dynamics.admissibility import lock_checks, wrench_checks
-from bipedsim.model.constraints import FrameContact, JointLock
 from bipedsim.engines.hybrid import HybridModel
+from bipedsim.model.constraints import FrameContact, JointLock
 from bipedsim.model.terrain import Ground
 from controllers import CONTROLLERS
 

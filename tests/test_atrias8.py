@@ -11,9 +11,9 @@ import pinocchio as pin
 import pytest
 
 from bipedsim import cli, runner
-from bipedsim.theory import shs
 from bipedsim.model.robot import load_robot
 from bipedsim.scenario import load_scenario
+from bipedsim.theory import shs
 from conftest import analysis
 from controllers.base import ControlInput
 

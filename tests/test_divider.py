@@ -10,12 +10,12 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from bipedsim import runner
-from bipedsim.theory.divider import DividerParameters, ReducedDivider
-from bipedsim.engines.hybrid import HybridModel
 from bipedsim.analysis.poincare import find_fixed_point
+from bipedsim.engines.hybrid import HybridModel
 from bipedsim.model.robot import load_robot
-from bipedsim.scenario import load_scenario
 from bipedsim.model.terrain import Ground
+from bipedsim.scenario import load_scenario
+from bipedsim.theory.divider import DividerParameters, ReducedDivider
 from controllers import CONTROLLERS
 
 PAPER_INITIAL_CONDITION = np.array([-0.3771, 0.2061, 0.15897, -1.0667])  # (theta_ns, theta_s, rates), sec. 4

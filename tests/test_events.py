@@ -161,6 +161,7 @@ def test_each_contact_point_has_its_own_sensor_and_events():
     first = {}
     for e in result.events:
         first.setdefault((e.kind, e.what), e)
-    assert {("onset", "left toe"), ("onset", "right toe"), ("lift_off", "left heel"), ("lift_off", "right heel")} <= set(first)
+    expected = {("onset", "left toe"), ("onset", "right toe"), ("lift_off", "left heel"), ("lift_off", "right heel")}
+    assert expected <= set(first)
     toe, heel = first["onset", "left toe"], first["lift_off", "left heel"]
     assert toe.guard_of == "heel" and 0 < toe.time < heel.time and len(toe.state) == len(robot.section_names)

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from bipedsim.engines.hybrid import HybridModel
 from bipedsim.analysis.poincare import find_fixed_point
+from bipedsim.engines.hybrid import HybridModel
 from bipedsim.model.terrain import Ground
 from controllers import CONTROLLERS
 

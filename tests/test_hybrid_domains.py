@@ -7,8 +7,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from bipedsim.engines.hybrid import HybridModel
 from bipedsim.analysis.poincare import find_fixed_point
+from bipedsim.engines.hybrid import HybridModel
 from bipedsim.model.robot import Robot
 from bipedsim.model.terrain import Ground
 from conftest import FIXTURES

@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from controllers.bezier import Bezier
-from bipedsim.engines.hybrid import HybridModel
 from bipedsim.analysis.poincare import find_fixed_point
-from bipedsim.model.terrain import Ground
 from bipedsim.analysis.zero_dynamics import RestrictedMap
+from bipedsim.engines.hybrid import HybridModel
 from bipedsim.model.constraints import FLAT, contact
+from bipedsim.model.terrain import Ground
 from controllers import CONTROLLERS
 from controllers.base import ControlInput
+from controllers.bezier import Bezier
 
 GROUND = Ground(math.radians(3.0), 1.0)
 PASSIVE_PRE_IMPACT = np.array([-0.32338856, 0.2186688, -1.4942049, -1.80567887])

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from bipedsim.errors import FixedPointError
 from bipedsim.analysis.poincare import find_fixed_point
+from bipedsim.errors import FixedPointError
 
 
 def turning_map(x):

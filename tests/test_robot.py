@@ -105,6 +105,45 @@ def test_model_description_errors_name_file_and_key(tmp_path):
         Robot(tmp_path)
 
 
+def compass_description(tmp_path, old: str, new: str):
+    """models/compass/robot.toml in tmp_path (its files by absolute path) with `old` replaced by `new`."""
+    compass = load_robot("compass").directory
+    text = (compass / "robot.toml").read_text()
+    for key, name in (("mjcf", "compass.xml"), ("scene", "scene.xml")):
+        text = text.replace(f'{key} = "{name}"', f'{key} = "{compass / name}"')
+    assert old in text
+    (tmp_path / "robot.toml").write_text(text.replace(old, new))
+    return tmp_path
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ("[mirror]", '[roles]\nheading = "base.yaw"\n\n[mirror]',
+     "key 'roles.heading': 'base.yaw' needs a floating base (a free root joint); compass.xml has none"),
+    ("[mirror]", '[roles]\nwaist = "theta_left"\n\n[mirror]',
+     "key 'roles.waist': unknown role; expected one of heading, torso_roll, torso_pitch"),
+    ('coordinates = ["theta_left", "theta_right"]', 'coordinates = ["theta_left", "thigh"]',
+     "key 'section.coordinates': compass.xml has no joint 'thigh'"),
+    ('guard = { kind = "foot_height", leg = "right" }', 'guard = { kind = "foot_height", leg = "right", point = "toe" }',
+     "key 'domains[0].guard.point': the right leg has no contact point 'toe'; its contact points: foot"),
+    ("[mirror]", '[urdf]\npackage = "example-robot-data"\nrobot = "bolt"\n\n[mirror]',
+     "expected exactly one robot source: key 'mjcf' (with 'scene') or table 'urdf' (package and robot)"),
+    ('sensor = "foot_left_contact"', 'sensor = "hip_site"', "key 'legs.left.contacts[0].sensor': compass.xml has no sensor 'hip_site'"),
+])
+def test_robot_description_errors_name_file_key_and_expectation(tmp_path, old, new, message):
+    path = compass_description(tmp_path, old, new)
+    with pytest.raises(ModelError) as error:
+        Robot(path)
+    assert str(error.value).endswith(message) and str(path / "robot.toml") in str(error.value)
+
+
+def test_an_unknown_urdf_robot_lists_the_packages_robots(tmp_path):
+    text = (FIXTURES / "bolt_height" / "robot.toml").read_text().replace('robot = "bolt"', 'robot = "bolts"')
+    (tmp_path / "robot.toml").write_text(text)
+    with pytest.raises(ModelError, match=r"robot.toml: key 'urdf.robot': example-robot-data has no robot 'bolts'; "
+                                         r"its robots: .*\bbolt\b"):
+        Robot(tmp_path)
+
+
 @pytest.fixture(scope="module")
 def bolt() -> Robot:
     return load_robot("bolt")

@@ -11,8 +11,8 @@ from scipy.integrate import solve_ivp
 from bipedsim import runner
 from bipedsim.engines.hybrid import HybridModel
 from bipedsim.model.robot import load_robot
-from bipedsim.scenario import load_scenario
 from bipedsim.model.terrain import Ground
+from bipedsim.scenario import load_scenario
 from conftest import analysis
 from controllers import CONTROLLERS
 

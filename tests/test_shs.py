@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from bipedsim.theory import shs
 from bipedsim.cli import main
+from bipedsim.theory import shs
 
 OMEGA2, X0, Y0 = 9.0, 0.3, 0.4  # Example 26
 RNG = np.random.default_rng(3)

@@ -5,12 +5,12 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from bipedsim.model.robot import Robot
-from bipedsim.engines.mujoco import Simulation, StopRules
-from bipedsim.model.terrain import Ground
-from conftest import FIXTURES
 from bipedsim import runner
+from bipedsim.engines.mujoco import Simulation, StopRules
+from bipedsim.model.robot import Robot
+from bipedsim.model.terrain import Ground
 from bipedsim.scenario import available_scenarios, load_scenario
+from conftest import FIXTURES
 from controllers import CONTROLLERS
 
 COMPASS_PRE_IMPACT = np.array([-0.3256, 0.2209, -1.4985, -1.7920])  # near the MuJoCo limit cycle

@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from bipedsim.engines.hybrid import HybridModel
 from bipedsim.analysis.poincare import find_fixed_point
-from bipedsim.model.robot import load_robot
+from bipedsim.engines.hybrid import HybridModel
 from bipedsim.engines.mujoco import Simulation
+from bipedsim.model.robot import load_robot
 from bipedsim.model.terrain import Ground
 from controllers import CONTROLLERS
 

@@ -4,7 +4,6 @@ its swing foot off the ground, and agrees with the hybrid model."""
 import numpy as np
 import pytest
 
-from bipedsim import runner
 from bipedsim.scenario import available_scenarios, load_scenario
 from conftest import analysis, walk
 

@@ -93,8 +93,9 @@ def find_fixed_point(P: ReturnMap, x0: np.ndarray, tol: float = 1e-10, max_itera
         full["J"] = jacobian(P, embed(z), step)
         return full["J"][np.ix_(free, free)] - np.eye(len(free))
 
-    solution = newton(residual, x0[free], tol=tol, max_iterations=max_iterations, jacobian=derivative, final_jacobian=True, halvings=10,
-                      error=FixedPointError, what="Newton's method", show=lambda z: np.array2string(embed(z), precision=6))
+    solution = newton(residual, x0[free], tol=tol, max_iterations=max_iterations, jacobian=derivative,
+                      final_jacobian=True, halvings=10, error=FixedPointError, what="Newton's method",
+                      show=lambda z: np.array2string(embed(z), precision=6))
     x, J = embed(solution.x), full["J"]
     _check_neutral(J, neutral, x)
     return FixedPoint(x, solution.residual, solution.iterations, J, sorted_eigenvalues(J[np.ix_(free, free)]),

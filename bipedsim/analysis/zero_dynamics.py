@@ -31,7 +31,7 @@ class RestrictedMap:
         self._free = [i for i in range(len(self._section_q)) if self._section_q[i] not in outputs]
         if not self._free:
             raise FixedPointError("the HZD outputs control every section joint: no zero dynamics")
-        self._guard = model._guard_events(model.section, 0, 0.0)[1]
+        self._guard = model.guard_events(model.section, 0, 0.0)[1]
         self._x_guess = np.asarray(x_guess, dtype=float).copy()
         self.dimension = 2 * len(self._free) - 1
 

@@ -30,8 +30,14 @@ import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 
-from bipedsim.dynamics.admissibility import (Check, Violation, clearance_check, constraint_checks, liftoff_check,
-                                             swing_clearance)
+from bipedsim.dynamics.admissibility import (
+    Check,
+    Violation,
+    clearance_check,
+    constraint_checks,
+    liftoff_check,
+    swing_clearance,
+)
 from bipedsim.dynamics.constrained import Dynamics, split_multipliers
 from bipedsim.errors import Fall, ModelError
 from bipedsim.model.constraints import FrameContact
@@ -152,7 +158,7 @@ class HybridModel:
     def _foot_ahead(self, domain: Domain, q: np.ndarray) -> float:
         return float(self.ground.forward @ self._offset_from_stance(domain, q, domain.guard.frame_id))
 
-    def _guard_events(self, domain: Domain, step: int, t0: float) -> tuple[Callable | None, Callable]:
+    def guard_events(self, domain: Domain, step: int, t0: float) -> tuple[Callable | None, Callable]:
         """(arming event or None, guard event) of a domain, as solve_ivp event functions."""
         g, nq = domain.guard, self.robot.nq
         if g.kind == "foot_height":
@@ -278,7 +284,7 @@ class HybridModel:
         swing: list[tuple[float, np.ndarray, str]] = []  # (t, heights of the swing contact points, domain)
         y = np.concatenate([q, v])
         while True:
-            arm, guard = self._guard_events(domain, step, t0)
+            arm, guard = self.guard_events(domain, step, t0)
             points = self._swing_points(domain)
             frames = [frame for _, frame in points]
             observers = tuple(self._swing_extremum_events(frames))

@@ -83,7 +83,7 @@ Constraint = FrameContact | JointLock
 def contact(robot: Robot, leg: str, kind: str = POINT, point: str | None = None,
             support: tuple[float, float, float, float] | None = None, sole_depth: float = 0.0) -> FrameContact:
     """The contact of one of a leg's declared contact points (default: its first, the foot)."""
-    contact_point = robot.legs[leg].contact_point(point)
+    contact_point = robot.contact_point(leg, point)
     rows = (_PLANAR_ROWS if robot.planar else _ROWS)[kind]
     return FrameContact(label=f"{leg} {kind}" if point is None else f"{leg} {contact_point.name} {kind}",
                         kind=kind, frame_id=contact_point.frame_id, rows=rows,

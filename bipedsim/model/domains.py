@@ -129,7 +129,7 @@ def build_domains(robot: Robot, raw_domains: list[dict], source: str) -> dict[st
             support = tuple(c["support"]) if c["support"] else None
             if support is not None and len(support) != 4:
                 raise ModelError(f"{source}: key '{key}.contacts[{j}].support': expected (L_a, L_b, l_a, l_b)")
-            robot.legs[c["leg"]].contact_point(c["point"] or None, f"{key}.contacts[{j}].point")
+            robot.contact_point(c["leg"], c["point"] or None, f"{key}.contacts[{j}].point")
             out.append(contact(robot, c["leg"], c["kind"], c["point"] or None, support, c["sole_depth"]))
         for j, raw in enumerate(entries_locks):
             lock = validated(raw, _LOCK_SCHEMA, source, f"{key}.locks[{j}].")
@@ -145,7 +145,7 @@ def build_domains(robot: Robot, raw_domains: list[dict], source: str) -> dict[st
             raise ModelError(f"{source}: key '{key}.contacts': a domain needs at least one contact")
         g = d["guard"]
         if g["kind"] == "foot_height":
-            point = robot.legs[g["leg"]].contact_point(g["point"] or None, f"{key}.guard.point")
+            point = robot.contact_point(g["leg"], g["point"] or None, f"{key}.guard.point")
             guard = Guard("foot_height", leg=g["leg"], point=point.name, frame_id=point.frame_id)
         elif g["kind"] == "joint":
             guard = Guard("joint", joint=g["joint"], q_index=robot.joint_index(g["joint"], f"{key}.guard.joint")[0],

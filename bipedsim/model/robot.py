@@ -26,7 +26,7 @@ import pinocchio as pin
 from bipedsim import MODELS_DIR
 from bipedsim.errors import InputError, ModelError
 from bipedsim.model.coordinates import BASE_COORDINATES, JOINT, Coordinate, set_values
-from bipedsim.model.description import CONTACT_SENSOR_LAYOUT, CONTACT_POINT_SCHEMA, read_description, validated
+from bipedsim.model.description import CONTACT_POINT_SCHEMA, CONTACT_SENSOR_LAYOUT, read_description, validated
 from bipedsim.model.domains import LEGS, Domain, build_domains
 from bipedsim.model.sources import CONTACT_SENSOR_INTPRM, ContactGeometry, MjcfSource, UrdfSource
 from bipedsim.numerics import newton
@@ -73,15 +73,9 @@ class Leg:
         """The foot's Pinocchio frame (step lengths, the default guard and contact)."""
         return self.contacts[0].frame_id
 
-    def contact_point(self, name: str | None = None, key: str = "point") -> ContactPoint:
-        """The contact point called `name` (None: the foot)."""
-        if name is None:
-            return self.contacts[0]
-        for c in self.contacts:
-            if c.name == name:
-                return c
-        raise ModelError(f"key '{key}': the {self.name} leg has no contact point '{name}'; its contact points: "
-                         f"{', '.join(c.name for c in self.contacts)}")
+    def contact_point(self, name: str | None = None) -> ContactPoint | None:
+        """The contact point called `name` (None: the foot), or None if the leg has none of that name."""
+        return self.contacts[0] if name is None else next((c for c in self.contacts if c.name == name), None)
 
 
 @dataclass(frozen=True)
@@ -213,7 +207,8 @@ class Robot:
             raise ModelError(f"{toml_path}: key 'urdf.contact_solref': expected (time constant, damping ratio)")
         contacts = tuple(ContactGeometry(e["site"], e["geom"], e["sensor"], e["radius"])
                          for leg in LEGS for e in self._contact_entries[leg])
-        sites = tuple(dict.fromkeys([c.site for c in contacts] + [d["hip_site"]] + ([d["torso_site"]] if d["torso_site"] else [])))
+        named = [c.site for c in contacts] + [d["hip_site"]] + ([d["torso_site"]] if d["torso_site"] else [])
+        sites = tuple(dict.fromkeys(named))
         return UrdfSource(urdf["package"], urdf["robot"], sites, contacts, urdf["timestep_s"],
                           tuple(urdf["contact_solref"]), urdf["contact_condim"], str(toml_path))
 
@@ -274,6 +269,14 @@ class Robot:
             return Coordinate(name, BASE_COORDINATES[name], iq, iv, self.nv)
         iq, iv = self.joint_index(name, key)
         return Coordinate(name, JOINT, iq, iv, self.nv)
+
+    def contact_point(self, leg: str, name: str | None = None, key: str = "point") -> ContactPoint:
+        """A leg's contact point by name (None: its foot)."""
+        point = self.legs[leg].contact_point(name)
+        if point is None:
+            raise ModelError(f"{self._source}: key '{key}': the {leg} leg has no contact point '{name}'; its "
+                             f"contact points: {', '.join(c.name for c in self.legs[leg].contacts)}")
+        return point
 
     def role(self, role: str, user: str, leg: str | None = None) -> Coordinate:
         """The coordinate that plays `role` (robot.toml `roles`, or `legs.<leg>.roles`), for `user`."""

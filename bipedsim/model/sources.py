@@ -27,7 +27,6 @@ import numpy as np
 import pinocchio as pin
 
 from bipedsim.errors import ModelError
-from bipedsim.model.description import CONTACT_SENSOR_LAYOUT
 
 FLOOR_GEOM = "floor"
 """Name of the floor plane in every scene."""

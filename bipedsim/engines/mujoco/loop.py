@@ -54,8 +54,17 @@ from scipy.optimize import brentq
 
 from bipedsim.dynamics.admissibility import swing_clearance
 from bipedsim.dynamics.constrained import Dynamics
-from bipedsim.engines.mujoco.records import (JOINT, LIFT_OFF, ONSET, Event, RunResult, StepAccumulator, StepRecord,
-                                             StopRules, Trajectory)
+from bipedsim.engines.mujoco.records import (
+    JOINT,
+    LIFT_OFF,
+    ONSET,
+    Event,
+    RunResult,
+    StepAccumulator,
+    StepRecord,
+    StopRules,
+    Trajectory,
+)
 from bipedsim.engines.mujoco.scene import compile_scene, control_substeps
 from bipedsim.errors import Fall
 from bipedsim.model.domains import LEGS, Domain, other_leg
@@ -197,7 +206,7 @@ class Simulation:
                 to lift off), or, with `pre_impact`, just before the right foot strikes: that first
                 impact starts the first step and is not itself a step.
             start: the domain the run starts in (default: the first domain, or with `pre_impact` the
-                relabeling one); a state at another domain's guard starts in the domain after it.
+                relabeling one); for a state at another domain's guard, the domain after that one.
             until: end the run at the first guard event of this domain (a Poincaré section), if it
                 comes before the steps are walked.
             record_every: keep every n-th control tick in the trajectory (0: keep none).
