@@ -51,9 +51,9 @@ class Setup:
         """(q, v, pre_impact): the scenario's initial state with the left foot at the origin, its
         velocities consistent with the contacts of the domain it is in."""
         x = np.array([self.scenario.initial_coordinates[n] for n in self.robot.section_names])
-        model = self.hybrid()
         pre_impact = self.scenario.initial_section == "pre_impact"
-        return *model.state(x, None if pre_impact else model.first_domain), pre_impact
+        domain = self.robot.relabeling_domain if pre_impact else self.robot.first_domain
+        return *self.hybrid().state(x, domain), pre_impact
 
 
 def setup(scenario: Scenario) -> Setup:
@@ -222,7 +222,7 @@ def analyze(scenario: Scenario, engine: str) -> Analysis:
         model = built.hybrid()
         try:
             if pre_impact:
-                q, v, _ = model.reset(model.section, q, v)
+                q, v, _ = model.reset(robot.relabeling_domain, q, v)
             for _ in range(WARMUP_STEPS):
                 step = model.step(q, v)
                 q, v = step.q_next, step.v_next
