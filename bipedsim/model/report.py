@@ -3,13 +3,8 @@
 from __future__ import annotations
 
 from bipedsim.model.check import engine_discrepancy
-from bipedsim.model.constraints import FrameContact, JointLock
 from bipedsim.model.domains import Domain
 from bipedsim.model.robot import Robot
-
-
-def _constraint(c: FrameContact | JointLock) -> str:
-    return c.label
 
 
 def _guard(domain: Domain) -> dict:
@@ -18,7 +13,7 @@ def _guard(domain: Domain) -> dict:
         return {"kind": g.kind, "contact_point": f"{g.leg} {g.point}"}
     if g.kind == "joint":
         return {"kind": g.kind, "joint": g.joint, "value": g.value, "direction": g.direction}
-    return {"kind": g.kind, "contact": _constraint(domain.constraints[g.contact])}
+    return {"kind": g.kind, "contact": domain.constraints[g.contact].label}
 
 
 def describe(robot: Robot, states: int = 50) -> dict:
@@ -36,8 +31,8 @@ def describe(robot: Robot, states: int = 50) -> dict:
         "mass_kg": robot.mass,
         "contact_points": [{"leg": c.leg, "name": c.name, "site": c.site, "geom": c.geom, "sensor": c.sensor}
                            for leg in robot.legs.values() for c in leg.contacts],
-        "domains": [{"name": d.name, "holds": [_constraint(c) for c in d.constraints], "guard": _guard(d),
-                     "impact": None if d.impact is None else [_constraint(c) for c in d.impact],
+        "domains": [{"name": d.name, "holds": [c.label for c in d.constraints], "guard": _guard(d),
+                     "impact": None if d.impact is None else [c.label for c in d.impact],
                      "relabel": d.relabel, "next": d.next} for d in robot.domains.values()],
         "section": dict(zip(robot.section_names, [c.name for c in robot.section] * 2)),
         "roles": {**{role: c.name for role, c in robot.roles.items()},

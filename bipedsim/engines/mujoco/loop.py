@@ -475,8 +475,10 @@ class Simulation:
         loop): one of this tick's contact events (a contact point's onset, a held contact's lift-off),
         or an armed joint crossing its value (a new event)."""
         g = domain.guard
+        if domain.relabel and g.kind == "foot_height":
+            return None
         physical = {"left": stance, "right": other_leg(stance)}
-        if g.kind == "foot_height" and not domain.relabel or g.kind == "lift_off":
+        if g.kind == "foot_height" or g.kind == "lift_off":
             leg, point, kind = (g.leg, g.point, ONSET) if g.kind == "foot_height" else \
                 (domain.constraints[g.contact].leg, domain.constraints[g.contact].point, LIFT_OFF)
             what = self._name(self._point_index(physical[leg], point))
