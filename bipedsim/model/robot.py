@@ -65,10 +65,6 @@ class Leg:
     ankle_v: np.ndarray  # their v indices
 
     @property
-    def foot(self) -> ContactPoint:
-        return self.contacts[0]
-
-    @property
     def frame_id(self) -> int:
         """The foot's Pinocchio frame (step lengths, the default guard and contact)."""
         return self.contacts[0].frame_id
@@ -598,7 +594,7 @@ class Robot:
         to fix: the root translation (its world x and y only when base.height is on the section), the
         joints outside the section and a floating base's Euler rates outside the section."""
         section_v = {c.v_index for c in self.section if c.is_joint}
-        columns = self._translation_directions(q, velocity=True)
+        columns = self._translation_directions(q, with_solve=False)
         columns += [_unit(self.nv, iv) for iv in self.vector_v if iv not in section_v]
         names = {c.name for c in self.section}
         for _, _, iq, iv in self._free_joints[:1]:
@@ -612,9 +608,10 @@ class Robot:
         columns.sort(key=lambda c: int(np.flatnonzero(c)[0]))
         return np.column_stack(columns) if columns else np.zeros((self.nv, 0))
 
-    def _translation_directions(self, q: np.ndarray, velocity: bool) -> list[np.ndarray]:
-        """The root translation's open directions in v: every root translation dof, or, when the section
-        fixes base.height, the world x and y axes in the base frame (and, for positions, `section.solve`)."""
+    def _translation_directions(self, q: np.ndarray, with_solve: bool) -> list[np.ndarray]:
+        """The directions in v that place the stance foot: every root translation dof, or, when the
+        section fixes base.height, the world x and y axes in the base frame (and, `with_solve`, the
+        joints of `section.solve`)."""
         if not any(c.kind == "height" for c in self.section):
             return [_unit(self.nv, iv) for iv in self._base_translation_v]
         _, _, iq, iv = self._free_joints[0]
@@ -624,7 +621,7 @@ class Robot:
             column = np.zeros(self.nv)
             column[iv:iv + 3] = R.T[:, axis]
             directions.append(column)
-        if not velocity:
+        if with_solve:
             directions += [_unit(self.nv, i) for i in self._solve_v]
         return directions
 
@@ -675,13 +672,13 @@ class Robot:
             if np.linalg.norm(error) < 1e-13:
                 break
             J = pin.computeFrameJacobian(self.model, data, q, frame, _LWA)[:3]
-            D = np.column_stack(self._translation_directions(q, velocity=False))
+            D = np.column_stack(self._translation_directions(q, with_solve=True))
             q = pin.integrate(self.model, q, D @ np.linalg.lstsq(J @ D, error, rcond=None)[0])
         else:
             raise ModelError(f"{self._source}: the {stance} foot cannot be placed at {p_W_foot.tolist()} from this "
                              f"section state (left {np.linalg.norm(error):.3g} m away)")
         J = pin.computeFrameJacobian(self.model, data, q, frame, _LWA)[:3]
-        D = np.column_stack(self._translation_directions(q, velocity=False))
+        D = np.column_stack(self._translation_directions(q, with_solve=True))
         v = v - D @ (D.T @ v)
         return q, v + D @ np.linalg.lstsq(J @ D, -J @ v, rcond=None)[0]
 

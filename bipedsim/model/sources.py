@@ -21,6 +21,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import mujoco
 import numpy as np
@@ -44,7 +45,7 @@ class MjcfSource:
 
     robot_path: Path
     scene_path: Path
-    kind: str = "mjcf"
+    kind: ClassVar[str] = "mjcf"
 
     @property
     def path(self) -> Path:
