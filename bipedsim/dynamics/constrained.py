@@ -33,14 +33,18 @@ class Dynamics:
         self.data = robot.model.createData()
         self.R_WG = np.eye(3) if R_WG is None else np.asarray(R_WG)
         self.mass = robot.mass
+        self._lower = np.tril_indices(self.model.nv, -1)
+        self._ground_selections: dict[tuple[int, ...], np.ndarray] = {}
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        M = pin.crba(self.model, self.data, q)
-        return np.triu(M) + np.triu(M, 1).T
+        pin.crba(self.model, self.data, q)
+        return self._symmetric_mass_matrix()
 
-    def bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """h(q, v) = C(q, v) v + G(q): Coriolis, centrifugal and gravity forces."""
-        return pin.nonLinearEffects(self.model, self.data, q, v)
+    def _symmetric_mass_matrix(self) -> np.ndarray:
+        """M from the upper triangle that `crba` and `computeAllTerms` leave in data.M."""
+        M = self.data.M.copy()
+        M[self._lower] = M.T[self._lower]
+        return M
 
     def energy(self, q: np.ndarray, v: np.ndarray) -> float:
         """Total mechanical energy in J (potential relative to the world origin)."""
@@ -54,38 +58,51 @@ class Dynamics:
     def contact_axes(self, c: FrameContact) -> np.ndarray:
         """R_WC: the contact's axes in the world (the frame's own, or the ground's), for the
         kinematics last computed."""
-        return self.data.oMf[c.frame_id].rotation if c.local_axes else self.R_WG
+        return pin.updateFramePlacement(self.model, self.data, c.frame_id).rotation if c.local_axes else self.R_WG
 
-    def _rows(self, c: FrameContact, spatial_W: np.ndarray) -> np.ndarray:
-        """A contact's held rows of a world-aligned [linear; angular] quantity (6 or 6 x nv), in its axes."""
-        # The held point's world velocity and acceleration vanish, so they vanish in any axes; the
-        # angular rows in the frame's own axes obey (R' omega)' = R' alpha (omega x omega = 0).
-        rotated = self.contact_axes(c).T @ spatial_W.reshape(2, 3, -1)  # both halves at once
-        return rotated.reshape(spatial_W.shape)[c.row_index]
+    def _selection(self, c: FrameContact) -> np.ndarray:
+        """S (rows x 6): a contact's held rows of a world-aligned [linear; angular] quantity, in its
+        axes. The held point's world velocity and acceleration vanish, so they vanish in any axes;
+        the angular rows in the frame's own axes obey (R' omega)' = R' alpha (omega x omega = 0)."""
+        if not c.local_axes:
+            S = self._ground_selections.get(c.rows)
+            if S is None:
+                S = self._ground_selections[c.rows] = _held_rows(self.R_WG, c.row_index)
+            return S
+        return _held_rows(self.contact_axes(c), c.row_index)
+
+    def _held(self, constraints: tuple[Constraint, ...], with_drift: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """Stacked J and (with_drift) J_dot v of the constraints, from the kinematics last computed:
+        joint Jacobians in data.J and, for the drift, accelerations at zero joint acceleration in data.a."""
+        jacobians, drifts = [], []
+        for c in constraints:
+            if isinstance(c, JointLock):
+                row = np.zeros((1, self.model.nv))
+                row[0, c.v_index] = 1.0
+                jacobians.append(row)
+                drifts.append(np.zeros(1))
+                continue
+            S = self._selection(c)
+            jacobians.append(S @ pin.getFrameJacobian(self.model, self.data, c.frame_id, _LWA))
+            if with_drift:
+                drifts.append(S @ pin.getFrameClassicalAcceleration(self.model, self.data, c.frame_id, _LWA).vector)
+        if len(jacobians) == 1:
+            return jacobians[0], drifts[0] if with_drift else None
+        return np.vstack(jacobians), np.concatenate(drifts) if with_drift else None
 
     def constraint_jacobian(self, q: np.ndarray, constraints: tuple[Constraint, ...]) -> np.ndarray:
         """Stacked constraint Jacobian J(q): the rows each constraint holds."""
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
-        rows = []
-        for c in constraints:
-            if isinstance(c, JointLock):
-                row = np.zeros((1, self.model.nv))
-                row[0, c.v_index] = 1.0
-                rows.append(row)
-            else:
-                rows.append(self._rows(c, pin.getFrameJacobian(self.model, self.data, c.frame_id, _LWA)))
-        return np.vstack(rows)
+        return self._held(constraints, with_drift=False)[0]
 
     def jacobian_and_drift(self, q: np.ndarray, v: np.ndarray, constraints: tuple[Constraint, ...]):
         """Stacked constraint Jacobian J and drift J_dot v (the held velocity components'
         acceleration at zero joint acceleration, tutorial eq. 22)."""
         pin.forwardKinematics(self.model, self.data, q, v, np.zeros(self.model.nv))
-        J = self.constraint_jacobian(q, constraints)
-        drift = [np.zeros(1) if isinstance(c, JointLock) else
-                 self._rows(c, pin.getFrameClassicalAcceleration(self.model, self.data, c.frame_id, _LWA).vector)
-                 for c in constraints]
-        return J, np.concatenate(drift)
+        pin.computeJointJacobians(self.model, self.data)
+        pin.updateFramePlacements(self.model, self.data)
+        return self._held(constraints, with_drift=True)
 
     def velocity_basis(self, q: np.ndarray, constraints: tuple[Constraint, ...], independent: np.ndarray) -> np.ndarray:
         """N(q), nv x k: the velocities v = N zeta that satisfy the constraints (J v = 0) and have
@@ -102,16 +119,17 @@ class Dynamics:
         """Acceleration and constraint multipliers (tutorial eqs. 14-18 and 22).
 
         Solves  [M  -J'] [a     ]   [tau - h   ]
-                [J   0 ] [lambda] = [-J_dot v  ]  in one KKT system.
+                [J   0 ] [lambda] = [-J_dot v  ]  with Pinocchio's `forwardDynamics` (C++: one pass
+        of `computeAllTerms` gives M, h, the Jacobians and the drift accelerations).
 
         Returns:
             (a, lambda): joint acceleration and the stacked multipliers: contact forces and moments
             on the robot in each contact's axes, and locking torques.
         """
-        M, h = self.mass_matrix(q), self.bias(q, v)
-        J, drift = self.jacobian_and_drift(q, v, constraints)
-        solution = _solve_kkt(M, J, np.concatenate([tau - h, -drift]))
-        return solution[: self.model.nv], solution[self.model.nv:]
+        pin.computeAllTerms(self.model, self.data, q, v)
+        J, drift = self._held(constraints, with_drift=True)
+        a = pin.forwardDynamics(self.model, self.data, tau, J, drift)
+        return a, self.data.lambda_c.copy()
 
     def acceleration_map(self, q, v, B: np.ndarray, constraints: tuple[Constraint, ...]):
         """The constrained acceleration as an affine function of the actuator torques, a = a0 + A u
@@ -120,8 +138,9 @@ class Dynamics:
         Returns:
             (a0, A): drift acceleration (nv,) and input map (nv, nu).
         """
-        M, h = self.mass_matrix(q), self.bias(q, v)
-        J, drift = self.jacobian_and_drift(q, v, constraints)
+        pin.computeAllTerms(self.model, self.data, q, v)
+        M, h = self._symmetric_mass_matrix(), self.data.nle
+        J, drift = self._held(constraints, with_drift=True)
         rhs = np.zeros((M.shape[0] + J.shape[0], 1 + B.shape[1]))
         rhs[: M.shape[0], 0], rhs[M.shape[0]:, 0], rhs[: M.shape[0], 1:] = -h, -drift, B
         solution = _solve_kkt(M, J, rhs)
@@ -131,16 +150,15 @@ class Dynamics:
         """Rigid, plastic impact onto the constraints (tutorial eq. 45).
 
         Solves  [M  -J'] [v+   ]   [M v-]
-                [J   0 ] [F_imp] = [0   ].
+                [J   0 ] [F_imp] = [0   ]  with Pinocchio's `impulseDynamics`.
 
         Returns:
             (v_plus, F_imp): post-impact velocity and the stacked impulses (N s, N m s), laid out
             like the multipliers of `constrained_acceleration`.
         """
-        M = self.mass_matrix(q)
-        J, _ = self.jacobian_and_drift(q, v_minus, constraints)
-        solution = _solve_kkt(M, J, np.concatenate([M @ v_minus, np.zeros(J.shape[0])]))
-        return solution[: self.model.nv], solution[self.model.nv:]
+        J = self.constraint_jacobian(q, constraints)
+        v_plus = pin.impulseDynamics(self.model, self.data, q, v_minus, J)
+        return v_plus, self.data.impulse_c.copy()
 
     def section_state(self, x: np.ndarray, constraints: tuple[Constraint, ...]) -> tuple[np.ndarray, np.ndarray]:
         """The full relabeled state with section coordinates x, the stance foot at the origin, and the
@@ -174,6 +192,13 @@ def split_multipliers(constraints: tuple[Constraint, ...], multipliers: np.ndarr
             parts.append(wrench)
             start += len(c.rows)
     return parts
+
+
+def _held_rows(R_WC: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """The rows of blockdiag(R_WC', R_WC'): a world-aligned [linear; angular] quantity in contact axes."""
+    S = np.zeros((6, 6))
+    S[:3, :3] = S[3:, 3:] = R_WC.T
+    return S[rows]
 
 
 def _solve_kkt(M: np.ndarray, J: np.ndarray, rhs: np.ndarray) -> np.ndarray:
