@@ -4,7 +4,7 @@ The robot's domains (`bipedsim.model.domains`, declared in its robot.toml) on a 
 relabeled frame where the stance leg is 'left':
 
   * flow: the KKT dynamics with the domain's contacts and joint locks held (tutorial eqs. 14-18,
-    22), integrated with `scipy.integrate.solve_ivp`;
+    22), integrated with scipy's DOP853 stepper;
   * guard: a contact point reaching the ground (`foot_height`: its height above the stance contact's
     ground plane, moving down, armed only once the foot is ahead of the stance foot and above the
     ground), a joint reaching a value (`joint`: a knee straightening), or a contact's normal force
@@ -24,11 +24,12 @@ The Poincaré section is the guard of a named domain (default: the relabeling on
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable
+from functools import partial
 
 import numpy as np
 import pinocchio as pin
-from scipy.integrate import solve_ivp
+from scipy.integrate import DOP853
+from scipy.optimize import brentq
 
 from bipedsim.dynamics.admissibility import (
     Check,
@@ -46,6 +47,17 @@ from bipedsim.model.robot import Robot
 from bipedsim.model.terrain import Ground
 from controllers.base import ControlInput, Controller
 
+ANALYSIS_TOLERANCE = 1e-11
+"""Integration tolerance (relative and absolute) for Poincaré analysis: finite-difference Jacobians
+with steps of 1e-6 to 1e-5 need the return map far more accurate than the step."""
+WALKING_TOLERANCE = 1e-5
+"""Integration tolerance for walking (warm-ups, benchmarks): keeps the compass's fixed point within
+1e-6 of the analysis tolerance's (tests/test_hybrid.py)."""
+
+_GUARD, _ARM, _FALLEN, _RATES = 0, 1, 2, 3  # entries of `HybridModel._watch`
+_ROOT_XTOL, _ROOT_RTOL = 1e-14, 4 * np.finfo(float).eps  # Brent's method on event crossings
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
 
 @dataclass
 class Phase:
@@ -54,6 +66,23 @@ class Phase:
     domain: str
     t_start: float
     t_end: float
+
+
+@dataclass
+class _Flow:
+    """One domain's integration: the accepted solver points (t, y), the last one on the guard, with the
+    constraint multipliers the flow computed there (None where it did not), and the located extrema
+    (t, y) of the swing contact points' heights."""
+
+    times: list[float]
+    states: list[np.ndarray]
+    multipliers: list[np.ndarray | None]
+    extrema: list[tuple[float, np.ndarray]]
+
+    def append(self, t: float, y: np.ndarray, multipliers: np.ndarray | None) -> None:
+        self.times.append(t)
+        self.states.append(y)
+        self.multipliers.append(multipliers)
 
 
 @dataclass
@@ -101,12 +130,13 @@ class HybridModel:
         max_step_duration: a step longer than this (s) counts as a stall.
         min_hip_height: hip height above the ground (m) below which the walker has fallen.
         section: the domain whose guard is the Poincaré section (default: the relabeling one).
-        rtol, atol: solve_ivp's tolerances.
+        tolerance: relative and absolute tolerance of the integration (ANALYSIS_TOLERANCE for
+            return maps and their derivatives, WALKING_TOLERANCE for walks).
     """
 
     def __init__(self, robot: Robot, ground: Ground, controller: Controller,
                  max_step_duration: float = 3.0, min_hip_height: float = 0.5,
-                 section: str | None = None, rtol: float = 1e-11, atol: float = 1e-11):
+                 section: str | None = None, tolerance: float = ANALYSIS_TOLERANCE):
         self.robot, self.ground, self.controller = robot, ground, controller
         self.dynamics = Dynamics(robot, ground.axes)
         self.domains = robot.domains
@@ -115,8 +145,9 @@ class HybridModel:
             raise ModelError(f"unknown section domain '{section}'; domains: {', '.join(self.domains)}")
         self.section = self.domains[section] if section else robot.relabeling_domain
         self.max_step_duration, self.min_hip_height = max_step_duration, min_hip_height
-        self.rtol, self.atol = rtol, atol
+        self.tolerance = tolerance
         self._kinematics = robot.model.createData()
+        self._last_flow: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
 
     # ------------------------------------------------------------------------------ flow
     def _split(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -127,76 +158,17 @@ class HybridModel:
 
     def constrained(self, domain: Domain, t: float, q, v, step: int = 0, t0: float = 0.0):
         """(acceleration, multipliers) in a domain."""
-        tau = self.robot.B @ self.controller.torques(self._input(domain, t, q, v, step, t - t0))
+        tau = self.robot.B.dot(self.controller.torques(self._input(domain, t, q, v, step, t - t0)))
         return self.dynamics.constrained_acceleration(q, v, tau, domain.constraints)
 
     def flow(self, t: float, y: np.ndarray, domain: Domain, step: int = 0, t0: float = 0.0) -> np.ndarray:
         """dy/dt of y = (q, v) in a domain."""
         q, v = self._split(y)
-        a, _ = self.constrained(domain, t, q, v, step, t0)
+        a, multipliers = self.constrained(domain, t, q, v, step, t0)
+        self._last_flow = (y, multipliers)  # the solver's accepted points reuse them (`_integrate`)
         return np.concatenate([self.robot.configuration_rate(q, v), a])
 
-    # --------------------------------------------------------------------------- guards
-    def _position(self, q: np.ndarray, frame_id: int) -> np.ndarray:
-        pin.framesForwardKinematics(self.robot.model, self._kinematics, q)
-        return self._kinematics.oMf[frame_id].translation
-
-    def _offset_from_stance(self, domain: Domain, q: np.ndarray, frame_id: int) -> np.ndarray:
-        """A frame's position relative to the domain's first contact (the stance contact), world axes."""
-        pin.framesForwardKinematics(self.robot.model, self._kinematics, q)
-        return self._kinematics.oMf[frame_id].translation - self._kinematics.oMf[domain.contacts[0].frame_id].translation
-
-    def foot_height(self, domain: Domain, q: np.ndarray) -> float:
-        """Height of the guard's contact point above the ground plane through the domain's first
-        contact, m.
-
-        Measured from the stance contact, not the world origin, so the guard depends on the joint
-        coordinates alone and the return map on section coordinates is well defined off the section.
-        """
-        return float(self.ground.normal @ self._offset_from_stance(domain, q, domain.guard.frame_id))
-
-    def _foot_ahead(self, domain: Domain, q: np.ndarray) -> float:
-        return float(self.ground.forward @ self._offset_from_stance(domain, q, domain.guard.frame_id))
-
-    def guard_events(self, domain: Domain, step: int, t0: float) -> tuple[Callable | None, Callable]:
-        """(arming event or None, guard event) of a domain, as solve_ivp event functions."""
-        g, nq = domain.guard, self.robot.nq
-        if g.kind == "foot_height":
-            def arm(t, y, *args):
-                q = y[:nq]
-                return min(self.foot_height(domain, q), self._foot_ahead(domain, q))
-
-            def guard(t, y, *args):
-                return self.foot_height(domain, y[:nq])
-            guard.direction = -1.0
-        elif g.kind == "joint":
-            def arm(t, y, *args):
-                return abs(y[g.q_index] - g.value) - g.arm_margin
-
-            def guard(t, y, *args):
-                return y[g.q_index] - g.value
-            guard.direction = float(g.direction)
-        else:
-            arm = None
-
-            def guard(t, y, *args):
-                q, v = self._split(y)
-                _, lam = self.constrained(domain, t, q, v, step, t0)
-                return float(split_multipliers(domain.constraints, lam)[g.contact][2])
-            guard.direction = -1.0
-        guard.terminal = True
-        if arm is not None:
-            arm.terminal, arm.direction = True, 1.0
-        return arm, guard
-
-    def _fallen_event(self):
-        def fallen(t, y, *args):
-            hip = self._position(y[: self.robot.nq], self.robot.hip_frame_id)
-            return float(self.ground.height(hip)) - self.min_hip_height
-        fallen.terminal, fallen.direction = True, -1.0
-        return fallen
-
-    # ------------------------------------------------------------------------ swing clearance
+    # ------------------------------------------------------------------------------ events
     def _swing_points(self, domain: Domain) -> list[tuple[str, int]]:
         """(label, frame) of the contact points whose clearance the domain must keep: those of a leg it
         does not hold (none with the scuffing exemption)."""
@@ -205,37 +177,115 @@ class HybridModel:
         return [(f"{leg} {c.name}", c.frame_id) for leg in LEGS if not domain.holds(leg)
                 for c in self.robot.legs[leg].contacts]
 
-    def _swing_extremum_events(self, frames: list[int]) -> list[Callable]:
-        """Non-terminal events where a swing contact point's normal velocity vanishes: its height's
-        local minima and maxima, which the clearance needs exactly (solver steps may miss a dip)."""
-        nq, data = self.robot.nq, self._kinematics
+    def _heights(self, domain: Domain, frames: list[int], y: np.ndarray) -> np.ndarray:
+        """Heights of frames above the ground plane through the stance contact at state y, m."""
+        pin.framesForwardKinematics(self.robot.model, self._kinematics, y[: self.robot.nq])
+        return np.array([self.ground.normal @ self._offset_from_stance(domain, f) for f in frames])
 
-        def event(frame_id: int):
-            def vertical_rate(t, y, *args):
-                pin.forwardKinematics(self.robot.model, data, y[:nq], y[nq:])
-                velocity = pin.getFrameVelocity(self.robot.model, data, frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-                return float(self.ground.normal @ velocity.linear)
-            return vertical_rate
-        return [event(f) for f in frames]
+    def _offset_from_stance(self, domain: Domain, frame_id: int) -> np.ndarray:
+        """A frame's position relative to the domain's first contact (the stance contact), world axes,
+        for the kinematics last computed in `_kinematics`."""
+        data = self._kinematics
+        return data.oMf[frame_id].translation - data.oMf[domain.contacts[0].frame_id].translation
 
-    def _heights(self, domain: Domain, frames: list[int], q: np.ndarray) -> np.ndarray:
-        return np.array([self.ground.normal @ self._offset_from_stance(domain, q, f) for f in frames])
+    def _watch(self, domain: Domain, frames: list[int], t: float, y: np.ndarray, step: int, t0: float) -> np.ndarray:
+        """The phase's event functions at (t, y), from one kinematics pass:
 
-    # ------------------------------------------------------------------------- integration
-    def _integrate(self, domain: Domain, until, y0: np.ndarray, t0: float, t_end: float, step: int, t_step: float,
-                   observers: tuple[Callable, ...] = ()):
-        """Integrate a domain's flow from (t0, y0) to the terminal event `until`, with non-terminal
-        `observers` located on the way; a fall raises `Fall`."""
-        sol = solve_ivp(self.flow, (t0, t_end), y0, method="DOP853", rtol=self.rtol, atol=self.atol,
-                        events=(until, self._fallen_event(), *observers), args=(domain, step, t_step))
-        if not sol.success:
-            raise Fall(f"integration failed in domain '{domain.name}': {sol.message}", float(sol.t[-1]))
-        if sol.t_events[1].size:
-            raise Fall("hip fell below the minimum height", float(sol.t_events[1][0]))
-        if not sol.t_events[0].size:
-            raise Fall(f"no transition out of domain '{domain.name}' within {self.max_step_duration} s "
-                       "of the step start", t_end)
-        return sol, float(sol.t_events[0][0]), sol.y_events[0][0]
+          * the guard: the landing point's height above the ground plane through the stance contact
+            (measured from the stance contact, not the world origin, so that the guard depends on the
+            joint coordinates alone and the return map is well defined off the section), a joint's
+            distance to its value, or a lifting contact's normal force; it ends the phase crossing 0
+            in its direction, once armed;
+          * arming: positive once the landing point is ahead of the stance contact and above the
+            ground, or the joint is its margin away from the value (always, for a lift-off);
+          * fallen: the hip's height above the ground less the minimum, which ends the walk falling
+            through 0;
+          * the normal rates of the swing contact points `frames`, whose zeros are their heights'
+            local extrema (the clearance needs them exactly: solver steps may miss a dip).
+        """
+        q, v = self._split(y)
+        model, g = self.robot.model, domain.guard
+        if self._last_flow[0] is y:  # the flow was last evaluated here: its kinematics stand
+            data = self.dynamics.data
+        else:
+            data = self._kinematics
+            pin.forwardKinematics(model, data, q, v)
+
+        def position(frame_id: int) -> np.ndarray:
+            return pin.updateFramePlacement(model, data, frame_id).translation
+
+        if g.kind == "foot_height":
+            offset = position(g.frame_id) - position(domain.contacts[0].frame_id)
+            guard = float(self.ground.normal.dot(offset))
+            arm = min(guard, float(self.ground.forward.dot(offset)))
+        elif g.kind == "joint":
+            guard = float(y[g.q_index] - g.value)
+            arm = abs(guard) - g.arm_margin
+        else:
+            _, lam = self.constrained(domain, t, q, v, step, t0)
+            guard, arm = float(split_multipliers(domain.constraints, lam)[g.contact][2]), 1.0
+        fallen = float(self.ground.height(position(self.robot.hip_frame_id))) - self.min_hip_height
+        rates = [float(self.ground.normal @ pin.getFrameVelocity(model, data, f, _LWA).linear) for f in frames]
+        return np.array([guard, arm, fallen, *rates])
+
+    def guard_value(self, domain: Domain, y: np.ndarray, step: int = 0, t0: float = 0.0) -> float:
+        """The domain's guard function at y = (q, v) (see `_watch`)."""
+        return float(self._watch(domain, [], t0, y, step, t0)[_GUARD])
+
+    def _integrate(self, domain: Domain, y0: np.ndarray, t0: float, t_end: float, step: int, t_step: float,
+                   frames: list[int]) -> _Flow:
+        """Integrate a domain's flow from (t0, y0) to its guard, stepping scipy's DOP853 and watching
+        the events (`_watch`) once per accepted step; a crossing inside a step is located on the
+        step's dense output (Brent's method). A fall raises `Fall`."""
+        solver = DOP853(lambda t, y: self.flow(t, y, domain, step, t_step), t0, y0, t_end,
+                        rtol=self.tolerance, atol=self.tolerance)
+        watch = partial(self._watch, domain, frames, step=step, t0=t_step)
+        direction = {"foot_height": -1.0, "joint": float(domain.guard.direction)}.get(domain.guard.kind, -1.0)
+        flow = _Flow([t0], [y0], [None], [])
+        t, values = t0, watch(t0, y0)
+        armed = values[_ARM] > 0
+        while True:
+            solver.step()
+            if solver.status == "failed":
+                raise Fall(f"integration failed in domain '{domain.name}'", t)
+            t_new, y_new = solver.t, solver.y
+            new = watch(t_new, y_new)
+            dense = None
+
+            def crossing(i: int, a: float, value_a: float, value_b: float, sign: float) -> float | None:
+                """Where event i crosses 0 in direction `sign` (0: either) between a and t_new."""
+                nonlocal dense
+                if sign >= 0 and value_a <= 0 <= value_b or sign <= 0 and value_a >= 0 >= value_b:
+                    dense = dense or solver.dense_output()
+                    return _root(lambda s: watch(s, dense(s))[i], a, t_new, value_a, value_b)
+                return None
+
+            t_from, guard_from = t, values[_GUARD]
+            if not armed and new[_ARM] > 0:
+                armed = True
+                if direction * new[_GUARD] >= 0:  # the guard may have crossed after arming in this step
+                    t_from = crossing(_ARM, t, values[_ARM], new[_ARM], 1.0)
+                    guard_from = watch(t_from, dense(t_from))[_GUARD]
+                else:
+                    guard_from = -np.inf * direction  # on the near side: no crossing here
+            t_guard = crossing(_GUARD, t_from, guard_from, new[_GUARD], direction) if armed else None
+            t_fall = crossing(_FALLEN, t, values[_FALLEN], new[_FALLEN], -1.0)
+            if t_fall is not None and (t_guard is None or t_fall < t_guard):
+                raise Fall("hip fell below the minimum height", t_fall)
+            t_stop = t_new if t_guard is None else t_guard
+            for i in range(_RATES, new.size):
+                t_extremum = crossing(i, t, values[i], new[i], 0.0)
+                if t_extremum is not None and t_extremum <= t_stop:
+                    flow.extrema.append((t_extremum, dense(t_extremum)))
+            if t_guard is not None:
+                flow.append(t_guard, dense(t_guard), None)
+                return flow
+            y_last, multipliers = self._last_flow
+            flow.append(t_new, y_new, multipliers if y_last is y_new else None)
+            if solver.status == "finished":
+                raise Fall(f"no transition out of domain '{domain.name}' within {self.max_step_duration} s "
+                           "of the step start", t_new)
+            t, values = t_new, new
 
     # ------------------------------------------------------------------------------ resets
     def reset(self, domain: Domain, q: np.ndarray, v_minus: np.ndarray, t: float = 0.0,
@@ -284,27 +334,17 @@ class HybridModel:
         swing: list[tuple[float, np.ndarray, str]] = []  # (t, heights of the swing contact points, domain)
         y = np.concatenate([q, v])
         while True:
-            arm, guard = self.guard_events(domain, step, t0)
             points = self._swing_points(domain)
             frames = [frame for _, frame in points]
-            observers = tuple(self._swing_extremum_events(frames))
             t_phase = t
-            solutions = []
-            if arm is not None and arm(t, y) <= 0:  # not armed yet: first integrate until it is
-                sol, t, y = self._integrate(domain, arm, y, t, t_end, step, t0, observers)
-                solutions.append(sol)
-            sol, t, y = self._integrate(domain, guard, y, t, t_end, step, t0, observers)
-            solutions.append(sol)
+            flow = self._integrate(domain, y, t, t_end, step, t0, frames)
+            t, y = flow.times[-1], flow.states[-1]
             record.phases.append(Phase(domain.name, t_phase, t))
-            for s in solutions:
-                for ti, yi in zip(s.t, s.y.T):
-                    self._check_phase(domain, ti, yi, step, t0, record, worst)
-                if frames:
-                    samples = [(ti, yi) for ti, yi in zip(s.t, s.y.T)]
-                    samples += [(ti, yi) for times, states in zip(s.t_events[2:], s.y_events[2:])
-                                for ti, yi in zip(times, states)]
-                    swing += [(ti, self._heights(domain, frames, yi[: self.robot.nq]), domain.name, points)
-                              for ti, yi in samples]
+            for ti, yi, multipliers in zip(flow.times, flow.states, flow.multipliers):
+                self._check_phase(domain, ti, yi, step, t0, record, worst, multipliers)
+            if frames:
+                swing += [(ti, self._heights(domain, frames, yi), domain.name, points)
+                          for ti, yi in [*zip(flow.times, flow.states), *flow.extrema]]
             q_minus, v_minus = self._split(y)
             if domain.name == stop.name:
                 record.q_minus, record.v_minus = q_minus, v_minus
@@ -342,10 +382,12 @@ class HybridModel:
         _keep_worst(worst, clearance_check(points[point][0], record.swing_clearance), t, domain)
 
     def _check_phase(self, domain: Domain, t: float, y: np.ndarray, step: int, t0: float,
-                     record: HybridStep, worst: dict) -> None:
-        q, v = self._split(y)
-        _, lam = self.constrained(domain, t, q, v, step, t0)
-        parts = split_multipliers(domain.constraints, lam)
+                     record: HybridStep, worst: dict, multipliers: np.ndarray | None = None) -> None:
+        """Admissibility of the constraint multipliers at (t, y) (computed if not given)."""
+        if multipliers is None:
+            q, v = self._split(y)
+            multipliers = self.constrained(domain, t, q, v, step, t0)[1]
+        parts = split_multipliers(domain.constraints, multipliers)
         for c, wrench in zip(domain.constraints, parts):
             if isinstance(c, FrameContact):
                 normal = float(wrench[2])
@@ -390,6 +432,17 @@ class HybridModel:
         """Section coordinates right after the section domain's reset (the map Delta)."""
         q_plus, v_plus, _ = self.reset(self.section, *self.state(x_minus))
         return self.robot.section_coordinates(q_plus, v_plus)
+
+
+def _root(f, a: float, b: float, fa: float, fb: float) -> float:
+    """A zero of f between a and b, where the step's end values fa, fb said it changes sign (Brent's
+    method; the end point nearer zero where the dense output's rounding puts both ends on one side)."""
+    if fa == 0 or fb == 0:
+        return a if fa == 0 else b
+    try:
+        return brentq(f, a, b, xtol=_ROOT_XTOL, rtol=_ROOT_RTOL)
+    except ValueError:
+        return a if abs(fa) <= abs(fb) else b
 
 
 def _keep_worst(worst: dict, check: Check, t: float, domain: str) -> None:

@@ -426,6 +426,8 @@ class Robot:
 
     def configuration_rate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """dq/dt of Pinocchio coordinates: v on vector joints, quaternion kinematics on free/ball joints."""
+        if self.nq == self.nv:  # hinge and slide joints only: v itself
+            return v
         qdot = np.empty(self.nq)
         qdot[self.vector_q] = v[self.vector_v]
         for _, _, iq, iv in self._free_joints:
