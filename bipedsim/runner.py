@@ -14,7 +14,7 @@ import numpy as np
 
 from bipedsim.analysis.poincare import FixedPoint, find_fixed_point
 from bipedsim.analysis.verdict import Verdict, judge
-from bipedsim.engines.hybrid import HybridModel
+from bipedsim.engines.hybrid import ANALYSIS_TOLERANCE, WALKING_TOLERANCE, HybridModel
 from bipedsim.engines.mujoco import RunResult, Simulation, StepRecord, StopRules
 from bipedsim.engines.mujoco.records import Event
 from bipedsim.errors import Fall, FixedPointError
@@ -42,10 +42,10 @@ class Setup:
                           timestep=s.timestep_s, stop=StopRules(s.min_hip_height_m, s.max_step_duration_s, s.max_torso_tilt_rad),
                           align_impacts=s.align_impacts, section=s.section or None)
 
-    def hybrid(self) -> HybridModel:
+    def hybrid(self, tolerance: float = ANALYSIS_TOLERANCE) -> HybridModel:
         s = self.scenario
         return HybridModel(self.robot, self.ground, self.controller, max_step_duration=s.max_step_duration_s,
-                           min_hip_height=s.min_hip_height_m, section=s.section or None)
+                           min_hip_height=s.min_hip_height_m, section=s.section or None, tolerance=tolerance)
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray, bool]:
         """(q, v, pre_impact): the scenario's initial state with the left foot at the origin, its
@@ -210,7 +210,8 @@ def analyze(scenario: Scenario, engine: str) -> Analysis:
     the guard of the scenario's section domain (`analysis.section`; default: the footstrike).
 
     Newton's method starts from the section state that the engine reaches in WARMUP_STEPS steps
-    from the scenario's initial state.
+    from the scenario's initial state (on the hybrid engine at WALKING_TOLERANCE; Newton at
+    ANALYSIS_TOLERANCE).
 
     Raises:
         FixedPointError: Newton's method failed (the message says where and why).
@@ -219,13 +220,11 @@ def analyze(scenario: Scenario, engine: str) -> Analysis:
     q, v, pre_impact = built.initial_state()
     robot = built.robot
     if engine == "hybrid":
-        model = built.hybrid()
+        model, walker = built.hybrid(), built.hybrid(WALKING_TOLERANCE)
         try:
             if pre_impact:
                 q, v, _ = model.reset(robot.relabeling_domain, q, v)
-            for _ in range(WARMUP_STEPS):
-                step = model.step(q, v)
-                q, v = step.q_next, step.v_next
+            step = walker.walk(q, v, WARMUP_STEPS)[-1]
         except Fall as fall:
             raise FixedPointError(f"the hybrid walker fell during the {WARMUP_STEPS} warm-up steps that "
                                   f"seed Newton's method: {fall}") from fall

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from bipedsim.analysis.poincare import find_fixed_point
-from bipedsim.engines.hybrid import HybridModel
+from bipedsim.analysis.poincare import find_fixed_point, jacobian, sorted_eigenvalues
+from bipedsim.engines.hybrid import WALKING_TOLERANCE, HybridModel
 from bipedsim.model.terrain import Ground
 from controllers import CONTROLLERS
 
@@ -58,6 +58,21 @@ def test_gait_is_admissible_and_has_the_published_period(passive):
     assert all(check.margin > 0 for check in impact_checks)
     assert any("lift-off" in check.quantity for check in impact_checks)
     assert step.duration * G_SCALE == pytest.approx(REFERENCE_PERIOD, abs=2e-3)
+
+
+def test_walking_tolerance_keeps_the_gait_and_its_eigenvalues(passive):
+    """Walks integrate at WALKING_TOLERANCE (1e-5), analysis at 1e-11: the looser setting settles
+    within 1e-5 of the fixed point (measured: 3.0e-6), with the period within 1e-5 s (1.3e-6 s), and
+    its return map's central-difference eigenvalues (step 1e-3) are within 1e-3 of the tight ones
+    (1.1e-4)."""
+    robot, tight, fp = passive
+    loose = HybridModel(robot, tight.ground, tight.controller, tolerance=WALKING_TOLERANCE)
+    q, v = robot.state_from_section(SPONG_POST_IMPACT * [1, 1, G_SCALE, G_SCALE])
+    last = loose.walk(q, v, 60)[-1]
+    np.testing.assert_allclose(robot.section_coordinates(last.q_minus, last.v_minus), fp.x, atol=1e-5)
+    assert last.duration == pytest.approx(tight.section_to_section(fp.x)[1], abs=1e-5)
+    loose_eigenvalues = sorted_eigenvalues(jacobian(loose.return_map, fp.x, 1e-3))
+    np.testing.assert_allclose(loose_eigenvalues, fp.eigenvalues, atol=1e-3)
 
 
 def test_passive_single_support_conserves_energy(passive):

@@ -64,28 +64,30 @@ class Dynamics:
         """S (rows x 6): a contact's held rows of a world-aligned [linear; angular] quantity, in its
         axes. The held point's world velocity and acceleration vanish, so they vanish in any axes;
         the angular rows in the frame's own axes obey (R' omega)' = R' alpha (omega x omega = 0)."""
-        if not c.local_axes:
-            S = self._ground_selections.get(c.rows)
-            if S is None:
-                S = self._ground_selections[c.rows] = _held_rows(self.R_WG, c.row_index)
+        if c.local_axes:
+            return _held_rows(self.contact_axes(c), c.row_index)
+        try:
+            return self._ground_selections[c.rows]
+        except KeyError:
+            S = self._ground_selections[c.rows] = _held_rows(self.R_WG, c.row_index)
             return S
-        return _held_rows(self.contact_axes(c), c.row_index)
 
     def _held(self, constraints: tuple[Constraint, ...], with_drift: bool) -> tuple[np.ndarray, np.ndarray | None]:
         """Stacked J and (with_drift) J_dot v of the constraints, from the kinematics last computed:
         joint Jacobians in data.J and, for the drift, accelerations at zero joint acceleration in data.a."""
+        model, data = self.model, self.data
         jacobians, drifts = [], []
         for c in constraints:
             if isinstance(c, JointLock):
-                row = np.zeros((1, self.model.nv))
+                row = np.zeros((1, model.nv))
                 row[0, c.v_index] = 1.0
                 jacobians.append(row)
                 drifts.append(np.zeros(1))
                 continue
             S = self._selection(c)  # ndarray.dot: half of `@`'s call overhead on arrays this small (a hot path)
-            jacobians.append(S.dot(pin.getFrameJacobian(self.model, self.data, c.frame_id, _LWA)))
+            jacobians.append(S.dot(pin.getFrameJacobian(model, data, c.frame_id, _LWA)))
             if with_drift:
-                drifts.append(S.dot(pin.getFrameClassicalAcceleration(self.model, self.data, c.frame_id, _LWA).vector))
+                drifts.append(S.dot(pin.getFrameClassicalAcceleration(model, data, c.frame_id, _LWA).vector))
         if len(jacobians) == 1:
             return jacobians[0], drifts[0] if with_drift else None
         return np.vstack(jacobians), np.concatenate(drifts) if with_drift else None

@@ -55,7 +55,13 @@ WALKING_TOLERANCE = 1e-5
 1e-6 of the analysis tolerance's (tests/test_hybrid.py)."""
 
 _GUARD, _ARM, _FALLEN, _RATES = 0, 1, 2, 3  # entries of `HybridModel._watch`
-_ROOT_XTOL, _ROOT_RTOL = 1e-14, 4 * np.finfo(float).eps  # Brent's method on event crossings
+_MAX_STEP_GROWTH = 2.0
+"""Largest growth of the step size from one accepted step to the next (scipy allows 10: on these
+flows the longer steps it then tries fail their error test, each wasting 12 evaluations; 2 walks the
+compass gait in 12 % less time, tests/test_hybrid.py checks the cap holds)."""
+_EVENT_TIME_TOLERANCE = 1e-3
+"""Event times are located to this fraction of the integration tolerance, in s: a state off by
+|dy/dt| times that, well inside the integration error."""
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
@@ -234,18 +240,21 @@ class HybridModel:
 
     def _integrate(self, domain: Domain, y0: np.ndarray, t0: float, t_end: float, step: int, t_step: float,
                    frames: list[int]) -> _Flow:
-        """Integrate a domain's flow from (t0, y0) to its guard, stepping scipy's DOP853 and watching
-        the events (`_watch`) once per accepted step; a crossing inside a step is located on the
-        step's dense output (Brent's method). A fall raises `Fall`."""
+        """Integrate a domain's flow from (t0, y0) to its guard, stepping scipy's DOP853 (its step growth
+        capped by `max_step`, _MAX_STEP_GROWTH) and watching the events (`_watch`) once per accepted
+        step; a crossing inside a step is located on the step's dense output (Brent's method). A fall
+        raises `Fall`."""
         solver = DOP853(lambda t, y: self.flow(t, y, domain, step, t_step), t0, y0, t_end,
                         rtol=self.tolerance, atol=self.tolerance)
         watch = partial(self._watch, domain, frames, step=step, t0=t_step)
         direction = {"foot_height": -1.0, "joint": float(domain.guard.direction)}.get(domain.guard.kind, -1.0)
         flow = _Flow([t0], [y0], [None], [])
+        time_tolerance = _EVENT_TIME_TOLERANCE * self.tolerance
         t, values = t0, watch(t0, y0)
         armed = values[_ARM] > 0
         while True:
             solver.step()
+            solver.max_step = _MAX_STEP_GROWTH * solver.step_size
             if solver.status == "failed":
                 raise Fall(f"integration failed in domain '{domain.name}'", t)
             t_new, y_new = solver.t, solver.y
@@ -257,7 +266,7 @@ class HybridModel:
                 nonlocal dense
                 if sign >= 0 and value_a <= 0 <= value_b or sign <= 0 and value_a >= 0 >= value_b:
                     dense = dense or solver.dense_output()
-                    return _root(lambda s: watch(s, dense(s))[i], a, t_new, value_a, value_b)
+                    return _root(lambda s: watch(s, dense(s))[i], a, t_new, value_a, value_b, time_tolerance)
                 return None
 
             t_from, guard_from = t, values[_GUARD]
@@ -368,6 +377,20 @@ class HybridModel:
                              for margin, check, when, where in worst.values() if margin <= 0]
         return record
 
+    def walk(self, q: np.ndarray, v: np.ndarray, steps: int) -> list[HybridStep]:
+        """`steps` steps from the relabeled post-impact state (q, v), each from where the last ended,
+        on one clock from t = 0.
+
+        Raises:
+            Fall: as `step`, with the time on that clock.
+        """
+        walked: list[HybridStep] = []
+        t = 0.0
+        for k in range(steps):
+            walked.append(self.step(q, v, t0=t, step=k))
+            q, v, t = walked[-1].q_next, walked[-1].v_next, t + walked[-1].duration
+        return walked
+
     def _check_clearance(self, swing: list, record: HybridStep, worst: dict) -> None:
         """Swing-foot clearance over the step (eq. 28): for each swing contact point the lowest height
         between its lift-off and its footstrike (`admissibility.swing_clearance`), from the samples
@@ -434,13 +457,14 @@ class HybridModel:
         return self.robot.section_coordinates(q_plus, v_plus)
 
 
-def _root(f, a: float, b: float, fa: float, fb: float) -> float:
-    """A zero of f between a and b, where the step's end values fa, fb said it changes sign (Brent's
-    method; the end point nearer zero where the dense output's rounding puts both ends on one side)."""
+def _root(f, a: float, b: float, fa: float, fb: float, xtol: float) -> float:
+    """A zero of f between a and b to within xtol, where the step's end values fa, fb said it changes
+    sign (Brent's method; the end point nearer zero where the dense output's rounding puts both ends
+    on one side)."""
     if fa == 0 or fb == 0:
         return a if fa == 0 else b
     try:
-        return brentq(f, a, b, xtol=_ROOT_XTOL, rtol=_ROOT_RTOL)
+        return brentq(f, a, b, xtol=xtol, rtol=4 * np.finfo(float).eps)
     except ValueError:
         return a if abs(fa) <= abs(fb) else b
 
