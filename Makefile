@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 SCENARIO ?= compass-passive-slope
 
-.PHONY: demo test check benchmark clean
+.PHONY: demo test check benchmark peers clean
 
 $(BIN)/bipedsim: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -24,6 +24,10 @@ check: $(BIN)/bipedsim
 
 benchmark: $(BIN)/bipedsim
 	$(BIN)/python benchmarks/loop_overhead.py
+
+peers: $(BIN)/bipedsim
+	$(BIN)/pip install --quiet -e ".[peers]"
+	$(BIN)/python benchmarks/peers/compass_gait.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

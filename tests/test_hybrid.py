@@ -75,6 +75,26 @@ def test_walking_tolerance_keeps_the_gait_and_its_eigenvalues(passive):
     np.testing.assert_allclose(loose_eigenvalues, fp.eigenvalues, atol=1e-3)
 
 
+def test_step_growth_is_capped(passive, monkeypatch):
+    """The engine caps DOP853's step growth at 2x per accepted step through the solver's `max_step`
+    (scipy's own cap is 10x): a scipy that stopped reading it would fail here, not just run slower."""
+    from bipedsim.engines import hybrid
+
+    sizes = []
+
+    class Recording(hybrid.DOP853):
+        def step(self):
+            message = super().step()
+            sizes.append(self.step_size)
+            return message
+
+    robot, model, fp = passive
+    monkeypatch.setattr(hybrid, "DOP853", Recording)
+    model.gait_step(fp.x)
+    growth = np.array(sizes[1:]) / np.array(sizes[:-1])
+    assert len(sizes) > 10 and growth.max() <= 2.0 + 1e-12
+
+
 def test_passive_single_support_conserves_energy(passive):
     robot, model, fp = passive
     q, v = robot.state_from_section(fp.x)

@@ -253,10 +253,10 @@ class HybridModel:
         t, values = t0, watch(t0, y0)
         armed = values[_ARM] > 0
         while True:
-            solver.step()
+            message = solver.step()
             solver.max_step = _MAX_STEP_GROWTH * solver.step_size
             if solver.status == "failed":
-                raise Fall(f"integration failed in domain '{domain.name}'", t)
+                raise Fall(f"integration failed in domain '{domain.name}': {message}", t)
             t_new, y_new = solver.t, solver.y
             new = watch(t_new, y_new)
             dense = None
@@ -272,11 +272,9 @@ class HybridModel:
             t_from, guard_from = t, values[_GUARD]
             if not armed and new[_ARM] > 0:
                 armed = True
-                if direction * new[_GUARD] >= 0:  # the guard may have crossed after arming in this step
+                if direction * new[_GUARD] >= 0:  # past the guard at the step's end: did it cross after arming?
                     t_from = crossing(_ARM, t, values[_ARM], new[_ARM], 1.0)
                     guard_from = watch(t_from, dense(t_from))[_GUARD]
-                else:
-                    guard_from = -np.inf * direction  # on the near side: no crossing here
             t_guard = crossing(_GUARD, t_from, guard_from, new[_GUARD], direction) if armed else None
             t_fall = crossing(_FALLEN, t, values[_FALLEN], new[_FALLEN], -1.0)
             if t_fall is not None and (t_guard is None or t_fall < t_guard):

@@ -1,0 +1,25 @@
+"""The benchmarks run (their numbers are for reading, not asserting: benchmarks/ is apart from CI's
+pass/fail); the peer benchmark skips Drake cleanly where it is not installed."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_peer_benchmark_without_drake_skips_the_peer_and_times_bipedsim(tmp_path):
+    (tmp_path / "pydrake.py").write_text("raise ImportError('blocked by the test: Drake absent')\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")])}
+    done = subprocess.run([sys.executable, str(ROOT / "benchmarks/peers/compass_gait.py"), "--steps", "3",
+                           "--repeat", "1", "--scenario-steps", "1"],
+                          capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "Drake is not installed" in done.stdout
+    assert "Drake CompassGait" not in done.stdout
+    walked = [line for line in done.stdout.splitlines() if line.strip().startswith("wall time (s)")]
+    assert len(walked) == 1 and float(walked[0].split()[-1]) > 0
+    assert "admissibility violations (bipedsim): 0" in done.stdout
+    rows = {line.split()[0] for line in done.stdout.splitlines()[-5:]}
+    assert {"compass-passive-slope", "atrias8-shs"} <= rows
