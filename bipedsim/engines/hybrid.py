@@ -51,14 +51,14 @@ ANALYSIS_TOLERANCE = 1e-11
 """Integration tolerance (relative and absolute) for Poincaré analysis: finite-difference Jacobians
 with steps of 1e-6 to 1e-5 need the return map far more accurate than the step."""
 WALKING_TOLERANCE = 1e-5
-"""Integration tolerance for walking (warm-ups, benchmarks): keeps the compass's fixed point within
-1e-6 of the analysis tolerance's (tests/test_hybrid.py)."""
+"""Integration tolerance for walking (warm-ups, benchmarks): the compass walk settles within 1e-5 of
+the fixed point found at ANALYSIS_TOLERANCE, its period within 1e-5 s (tests/test_hybrid.py)."""
 
 _GUARD, _ARM, _FALLEN, _RATES = 0, 1, 2, 3  # entries of `HybridModel._watch`
 _MAX_STEP_GROWTH = 2.0
 """Largest growth of the step size from one accepted step to the next (scipy allows 10: on these
-flows the longer steps it then tries fail their error test, each wasting 12 evaluations; 2 walks the
-compass gait in 12 % less time, tests/test_hybrid.py checks the cap holds)."""
+flows the longer steps it then tries fail their error test, each wasting 12 evaluations;
+tests/test_hybrid.py checks the cap holds)."""
 _EVENT_TIME_TOLERANCE = 1e-3
 """Event times are located to this fraction of the integration tolerance, in s: a state off by
 |dy/dt| times that, well inside the integration error."""
@@ -184,15 +184,12 @@ class HybridModel:
                 for c in self.robot.legs[leg].contacts]
 
     def _heights(self, domain: Domain, frames: list[int], y: np.ndarray) -> np.ndarray:
-        """Heights of frames above the ground plane through the stance contact at state y, m."""
-        pin.framesForwardKinematics(self.robot.model, self._kinematics, y[: self.robot.nq])
-        return np.array([self.ground.normal @ self._offset_from_stance(domain, f) for f in frames])
-
-    def _offset_from_stance(self, domain: Domain, frame_id: int) -> np.ndarray:
-        """A frame's position relative to the domain's first contact (the stance contact), world axes,
-        for the kinematics last computed in `_kinematics`."""
+        """Heights of frames above the ground plane through the domain's first (stance) contact at
+        state y, m."""
         data = self._kinematics
-        return data.oMf[frame_id].translation - data.oMf[domain.contacts[0].frame_id].translation
+        pin.framesForwardKinematics(self.robot.model, data, y[: self.robot.nq])
+        stance = data.oMf[domain.contacts[0].frame_id].translation
+        return np.array([self.ground.normal @ (data.oMf[f].translation - stance) for f in frames])
 
     def _watch(self, domain: Domain, frames: list[int], t: float, y: np.ndarray, step: int, t0: float) -> np.ndarray:
         """The phase's event functions at (t, y), from one kinematics pass:
