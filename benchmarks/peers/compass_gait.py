@@ -126,9 +126,9 @@ def _compass_parameters(robot) -> dict[str, float]:
             "hip to leg mass": float(np.linalg.norm(leg.lever)), "gravity": float(np.linalg.norm(robot.model.gravity.linear))}
 
 
-def scenario_rates(steps: int) -> list[tuple[str, int, int, float, float, str]]:
-    """(scenario, nv, steps walked, simulated s, wall s, note) of the hybrid engine at
-    WALKING_TOLERANCE from each scenario's initial state."""
+def scenario_rates(steps: int) -> list[tuple[str, int, int, float, float, float, str]]:
+    """(scenario, nv, steps walked, simulated s, wall s, controller's share of the wall, note) of the
+    hybrid engine at WALKING_TOLERANCE from each scenario's initial state."""
     from bipedsim.errors import Fall
 
     rows = []
@@ -138,13 +138,29 @@ def scenario_rates(steps: int) -> list[tuple[str, int, int, float, float, str]]:
         q, v, pre_impact = built.initial_state()
         if pre_impact:
             q, v, _ = model.reset(model.section, q, v)
+        in_controller = _time_calls(built.controller, "torques")
         start, note = time.perf_counter(), ""
         try:
             walked = model.walk(q, v, steps)
         except Fall as fall:
             walked, note = [], f"fell: {fall}"
-        rows.append((name, built.robot.nv, len(walked), sum(s.duration for s in walked), time.perf_counter() - start, note))
+        wall = time.perf_counter() - start
+        rows.append((name, built.robot.nv, len(walked), sum(s.duration for s in walked), wall, in_controller[0] / wall, note))
     return rows
+
+
+def _time_calls(obj, method: str) -> list[float]:
+    """Wrap obj.method to add its wall time into the returned one-element list, s."""
+    spent, call = [0.0], getattr(obj, method)
+
+    def timed(*args):
+        start = time.perf_counter()
+        try:
+            return call(*args)
+        finally:
+            spent[0] += time.perf_counter() - start
+    setattr(obj, method, timed)
+    return spent
 
 
 def main() -> None:
@@ -187,9 +203,11 @@ def main() -> None:
 
     print(f"\nHybrid engine at WALKING_TOLERANCE = {WALKING_TOLERANCE:g}, {args.scenario_steps} steps from each "
           "scenario's initial state")
-    print(f"  {'scenario':28s}{'nv':>4s}{'steps':>7s}{'simulated s':>13s}{'wall s':>9s}{'real-time factor':>18s}")
-    for name, nv, steps, sim_time, wall, note in scenario_rates(args.scenario_steps):
-        print(f"  {name:28s}{nv:4d}{steps:7d}{sim_time:13.2f}{wall:9.2f}{sim_time / wall if steps else 0:18.1f}  {note}")
+    print(f"  {'scenario':28s}{'nv':>4s}{'steps':>7s}{'simulated s':>13s}{'wall s':>9s}{'real-time factor':>18s}"
+          f"{'in the controller':>19s}")
+    for name, nv, steps, sim_time, wall, controller, note in scenario_rates(args.scenario_steps):
+        print(f"  {name:28s}{nv:4d}{steps:7d}{sim_time:13.2f}{wall:9.2f}{sim_time / wall if steps else 0:18.1f}"
+              f"{controller:19.0%}  {note}")
 
 
 if __name__ == "__main__":
