@@ -15,6 +15,7 @@ import numpy as np
 
 from bipedsim import runner
 from bipedsim.scenario import available_scenarios, load_scenario
+from controllers.base import ControlInput
 
 
 def main() -> None:
@@ -31,7 +32,7 @@ def main() -> None:
         if pre_impact:
             q, v, _ = model.reset(model.section, q, v)
         domain, y = model.first_domain, np.concatenate([q, v])
-        x = model._input(domain, 0.0, q, v, 0, 0.0)
+        x = ControlInput(0.0, q, v, "left", 0, 0.0, domain)
         tau = built.robot.B @ built.controller.torques(x)
 
         def cost(call) -> float:
