@@ -2,9 +2,10 @@
 a zero dynamics manifold, the SHS ally's hip coordinates and Poincaré fixed points.
 
 A residual is any function x -> r(x) with as many outputs as inputs. Each iteration computes the
-Jacobian, stops when max |r| < tol, and otherwise takes the Newton step, halved while it does not
-reduce the residual (at most `halvings` times; 0: the plain step) or while the residual cannot be
-evaluated there (a `BipedsimError`: a walker that falls).
+Jacobian (or, with `reuse_jacobian`, first tries the last one), stops when max |r| < tol, and
+otherwise takes the Newton step, halved while it does not reduce the residual (at most `halvings`
+times; 0: the plain step) or while the residual cannot be evaluated there (a `BipedsimError`: a
+walker that falls).
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ import numpy as np
 from bipedsim.errors import BipedsimError
 
 Residual = Callable[[np.ndarray], np.ndarray]
+_CHORD_CONTRACTION = 0.1
+"""A step with a kept Jacobian is taken if it multiplies the residual by at most this."""
 
 
 def central_difference_jacobian(f: Residual, x: np.ndarray, step: float) -> np.ndarray:
@@ -41,7 +44,7 @@ class NewtonSolution:
 
 def newton(residual: Residual, x0: np.ndarray, *, tol: float, max_iterations: int = 20, step: float = 1e-7,
            forward: bool = False, jacobian: Callable[[np.ndarray], np.ndarray] | None = None,
-           final_jacobian: bool = False, halvings: int = 0,
+           final_jacobian: bool = False, halvings: int = 0, reuse_jacobian: bool = False,
            error: type[BipedsimError] = BipedsimError, what: str = "Newton's method",
            show: Callable[[np.ndarray], str] | None = None) -> NewtonSolution:
     """Solve residual(x) = 0 from x0.
@@ -54,6 +57,10 @@ def newton(residual: Residual, x0: np.ndarray, *, tol: float, max_iterations: in
         jacobian: d residual / dx at x, if it is better computed otherwise.
         final_jacobian: compute the Jacobian at the root too (it is in the solution; else None).
         halvings: how often a step that does not reduce the residual is halved (see the module doc).
+        reuse_jacobian: keep the last Jacobian for the next step (a chord step: one residual instead
+            of a Jacobian's worth) while such a step cuts the residual tenfold (_CHORD_CONTRACTION);
+            otherwise compute it afresh at the iterate and take the Newton step. The final Jacobian is
+            always fresh.
         error, what, show: the exception raised on failure, the name of the solve in its message, and
             how an iterate is written there (default: the array itself).
 
@@ -63,18 +70,29 @@ def newton(residual: Residual, x0: np.ndarray, *, tol: float, max_iterations: in
     """
     show = show or (lambda x: np.array2string(x, precision=6))
     x = np.asarray(x0, dtype=float)
+
+    def derivative(x: np.ndarray, r: np.ndarray) -> np.ndarray:
+        if jacobian is not None:
+            return jacobian(x)
+        if forward:
+            return np.column_stack([(residual(x + step * e) - r) / step for e in np.eye(len(x))])
+        return central_difference_jacobian(residual, x, step)
+
+    J_kept = None
     try:
         r = residual(x)
         for iteration in range(1, max_iterations + 1):
             converged = np.abs(r).max() < tol
             if converged and not final_jacobian:
                 return NewtonSolution(x, float(np.abs(r).max()), iteration - 1, None)
-            if jacobian is not None:
-                J = jacobian(x)
-            elif forward:
-                J = np.column_stack([(residual(x + step * e) - r) / step for e in np.eye(len(x))])
-            else:
-                J = central_difference_jacobian(residual, x, step)
+            if J_kept is not None and not converged:
+                dx = np.linalg.solve(J_kept, -r)
+                r_new = _try(residual, x + dx, len(r))
+                if np.abs(r_new).max() <= _CHORD_CONTRACTION * np.abs(r).max():  # the chord step did its job
+                    x, r = x + dx, r_new
+                    continue
+            J = derivative(x, r)
+            J_kept = J if reuse_jacobian else None
             if converged:
                 return NewtonSolution(x, float(np.abs(r).max()), iteration - 1, J)
             dx = np.linalg.solve(J, -r)
@@ -84,12 +102,9 @@ def newton(residual: Residual, x0: np.ndarray, *, tol: float, max_iterations: in
                 continue
             for _ in range(halvings):
                 x_new = x + dx
-                try:
-                    r_new = residual(x_new)
-                    if np.abs(r_new).max() < np.abs(r).max():
-                        break
-                except BipedsimError:
-                    r_new = np.full(len(r), np.inf)
+                r_new = _try(residual, x_new, len(r))
+                if np.abs(r_new).max() < np.abs(r).max():
+                    break
                 dx = dx / 2
             if not np.isfinite(r_new).all():
                 raise error(f"{what} found no step from x = {show(x)} that reduces the residual "
@@ -103,3 +118,11 @@ def newton(residual: Residual, x0: np.ndarray, *, tol: float, max_iterations: in
         raise error(f"{what} failed at x = {show(x)}: {exc}") from exc
     raise error(f"{what} did not converge in {max_iterations} iterations: x = {show(x)}, residual "
                 f"{np.abs(r).max():.3g} (tolerance {tol:g})")
+
+
+def _try(residual: Residual, x: np.ndarray, n: int) -> np.ndarray:
+    """residual(x), or infinities where it cannot be evaluated (a `BipedsimError`: a walker that falls)."""
+    try:
+        return residual(x)
+    except BipedsimError:
+        return np.full(n, np.inf)

@@ -24,3 +24,36 @@ def test_a_neutral_heading_is_held_and_its_eigenvalue_left_out():
 def test_a_coordinate_the_map_depends_on_is_not_neutral():
     with pytest.raises(FixedPointError, match="declared neutral"):
         find_fixed_point(turning_map, np.zeros(4), neutral=(2,))
+
+
+def test_a_kept_jacobian_finds_the_same_fixed_point_with_fewer_maps():
+    """Newton's method keeps DP while its steps cut the residual tenfold: on the passive compass from
+    a start 1e-3 off the gait it needs fewer return maps than Newton with a fresh DP at every iterate,
+    for the same fixed point and eigenvalues."""
+    import math
+
+    from bipedsim.engines.hybrid import HybridModel
+    from bipedsim.model.robot import load_robot
+    from bipedsim.model.terrain import Ground
+    from bipedsim.numerics import newton
+    from controllers import CONTROLLERS
+
+    robot = load_robot("compass")
+    model = HybridModel(robot, Ground(math.radians(3.0), 1.0), CONTROLLERS["passive"](robot, {}))
+    calls = []
+
+    def P(x):
+        calls.append(1)
+        return model.return_map(x)
+
+    first = model.step(*robot.state_from_section(np.array([0.2187, -0.3234, -1.0924, -0.3774])))  # Spong's, g = 9.81
+    reference = find_fixed_point(model.return_map, robot.section_coordinates(first.q_minus, first.v_minus))
+    start = reference.x + 1e-3
+    kept = find_fixed_point(P, start)
+    maps_kept = len(calls)
+    calls.clear()
+    fresh = newton(lambda x: P(x) - x, start, tol=1e-10, step=1e-6, final_jacobian=True, halvings=10)
+    print(f"maps: {maps_kept} with the kept Jacobian, {len(calls)} with a fresh one each iteration")
+    assert maps_kept < len(calls)
+    np.testing.assert_allclose(kept.x, fresh.x, atol=1e-9)
+    np.testing.assert_allclose(kept.eigenvalues, reference.eigenvalues, atol=1e-6)

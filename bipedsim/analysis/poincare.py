@@ -69,6 +69,8 @@ def find_fixed_point(P: ReturnMap, x0: np.ndarray, tol: float = 1e-10, max_itera
     Each iteration solves (DP - I) dx = x - P(x) in the coordinates that are not `neutral` (those stay
     at their value in x0); a step that does not reduce the residual, or on which the map fails (the
     walker falls), is halved (up to 10 times). `step` is the central-difference step of the Jacobian.
+    DP is kept between iterations while the steps it gives cut the residual tenfold (one map per
+    iteration instead of 2n + 1) and computed afresh at the fixed point for the eigenvalues.
     No warm-up walk is needed: an unstable orbit is found as well as a stable one.
 
     Raises:
@@ -94,7 +96,8 @@ def find_fixed_point(P: ReturnMap, x0: np.ndarray, tol: float = 1e-10, max_itera
         return full["J"][np.ix_(free, free)] - np.eye(len(free))
 
     solution = newton(residual, x0[free], tol=tol, max_iterations=max_iterations, jacobian=derivative,
-                      final_jacobian=True, halvings=10, error=FixedPointError, what="Newton's method",
+                      final_jacobian=True, halvings=10, reuse_jacobian=True, error=FixedPointError,
+                      what="Newton's method",
                       show=lambda z: np.array2string(embed(z), precision=6))
     x, J = embed(solution.x), full["J"]
     _check_neutral(J, neutral, x)
