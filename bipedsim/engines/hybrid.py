@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import partial
+from typing import Callable
 
 import numpy as np
 import pinocchio as pin
@@ -256,33 +257,24 @@ class HybridModel:
                 raise Fall(f"integration failed in domain '{domain.name}': {message}", t)
             t_new, y_new = solver.t, solver.y
             new = watch(t_new, y_new)
-            dense = None
-
-            def crossing(i: int, a: float, value_a: float, value_b: float, sign: float) -> float | None:
-                """Where event i crosses 0 in direction `sign` (0: either) between a and t_new."""
-                nonlocal dense
-                if sign >= 0 and value_a <= 0 <= value_b or sign <= 0 and value_a >= 0 >= value_b:
-                    dense = dense or solver.dense_output()
-                    return _root(lambda s: watch(s, dense(s))[i], a, t_new, value_a, value_b, time_tolerance)
-                return None
-
+            crossings = _Crossings(solver, watch, time_tolerance)
             t_from, guard_from = t, values[_GUARD]
             if not armed and new[_ARM] > 0:
                 armed = True
                 if direction * new[_GUARD] >= 0:  # past the guard at the step's end: did it cross after arming?
-                    t_from = crossing(_ARM, t, values[_ARM], new[_ARM], 1.0)
-                    guard_from = watch(t_from, dense(t_from))[_GUARD]
-            t_guard = crossing(_GUARD, t_from, guard_from, new[_GUARD], direction) if armed else None
-            t_fall = crossing(_FALLEN, t, values[_FALLEN], new[_FALLEN], -1.0)
+                    t_from = crossings.find(_ARM, t, values[_ARM], new[_ARM], 1.0)
+                    guard_from = watch(t_from, crossings.state(t_from))[_GUARD]
+            t_guard = crossings.find(_GUARD, t_from, guard_from, new[_GUARD], direction) if armed else None
+            t_fall = crossings.find(_FALLEN, t, values[_FALLEN], new[_FALLEN], -1.0)
             if t_fall is not None and (t_guard is None or t_fall < t_guard):
                 raise Fall("hip fell below the minimum height", t_fall)
             t_stop = t_new if t_guard is None else t_guard
             for i in range(_RATES, new.size):
-                t_extremum = crossing(i, t, values[i], new[i], 0.0)
+                t_extremum = crossings.find(i, t, values[i], new[i], 0.0)
                 if t_extremum is not None and t_extremum <= t_stop:
-                    flow.extrema.append((t_extremum, dense(t_extremum)))
+                    flow.extrema.append((t_extremum, crossings.state(t_extremum)))
             if t_guard is not None:
-                flow.append(t_guard, dense(t_guard), None)
+                flow.append(t_guard, crossings.state(t_guard), None)
                 return flow
             y_last, multipliers = self._last_flow
             flow.append(t_new, y_new, multipliers if y_last is y_new else None)
@@ -452,16 +444,33 @@ class HybridModel:
         return self.robot.section_coordinates(q_plus, v_plus)
 
 
-def _root(f, a: float, b: float, fa: float, fb: float, xtol: float) -> float:
-    """A zero of f between a and b to within xtol, where the step's end values fa, fb said it changes
-    sign (Brent's method; the end point nearer zero where the dense output's rounding puts both ends
-    on one side)."""
-    if fa == 0 or fb == 0:
-        return a if fa == 0 else b
-    try:
-        return brentq(f, a, b, xtol=xtol, rtol=4 * np.finfo(float).eps)
-    except ValueError:
-        return a if abs(fa) <= abs(fb) else b
+class _Crossings:
+    """Zero crossings of the watched events inside the solver's last step, located by Brent's method
+    on the step's dense output (built on first use: it costs DOP853 three evaluations)."""
+
+    def __init__(self, solver: DOP853, watch: Callable[[float, np.ndarray], np.ndarray], xtol: float):
+        self.solver, self.watch, self.xtol = solver, watch, xtol
+        self._dense = None
+
+    def state(self, t: float) -> np.ndarray:
+        """The state at time t inside the step."""
+        self._dense = self._dense or self.solver.dense_output()
+        return self._dense(t)
+
+    def find(self, i: int, a: float, value_a: float, value_b: float, sign: float) -> float | None:
+        """Where event i, value_a at time a and value_b at the step's end, crosses 0 in direction
+        `sign` (0: either) between them, to within xtol; None if its values do not say it does. Where
+        the dense output's rounding puts both ends on one side, the end nearer zero."""
+        if not (sign >= 0 and value_a <= 0 <= value_b or sign <= 0 and value_a >= 0 >= value_b):
+            return None
+        b = self.solver.t
+        if value_a == 0 or value_b == 0:
+            return a if value_a == 0 else b
+        try:
+            return brentq(lambda s: self.watch(s, self.state(s))[i], a, b, xtol=self.xtol,
+                          rtol=4 * np.finfo(float).eps)
+        except ValueError:
+            return a if abs(value_a) <= abs(value_b) else b
 
 
 def _keep_worst(worst: dict, check: Check, t: float, domain: str) -> None:
