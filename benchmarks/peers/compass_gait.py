@@ -1,6 +1,6 @@
 """bipedsim's rigid hybrid engine against Drake's compass-gait walker, side by side in one run.
 
-    python benchmarks/peers/compass_gait.py [--steps 300] [--repeat 3] [--scenario-steps 20]
+    python benchmarks/peers/compass_gait.py [--steps 300] [--repeat 5] [--scenario-steps 20]
 
 Both walk Goswami's passive compass gait: Drake's `CompassGaitParams` (checked here against
 models/compass: hip mass 10 kg, leg mass 5 kg at 0.5 m from the hip, leg length 1 m, g = 9.81) on
@@ -10,7 +10,8 @@ stance rate 0.4 rad/s, swing rate -2.0 rad/s in Drake's signs). Drake runs its `
 (C++, witness functions for the footstrike, its default RK3 at the example's accuracy 1e-4);
 bipedsim runs `HybridModel.walk` at WALKING_TOLERANCE (the model from the same robot files as
 MuJoCo's, Pinocchio dynamics, every admissibility check). Each is timed `--repeat` times from a fresh
-start and the fastest kept; both wall times exclude building the model.
+start, the two taking turns so that both see the machine's load alike, and the fastest kept; both
+wall times exclude building the model.
 
 Drake is an optional extra (`pip install -e '.[peers]'`), never a runtime dependency: without it the
 peer is skipped with a message and bipedsim alone is timed. Then the hybrid engine's real-time factor
@@ -22,6 +23,8 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from dataclasses import dataclass
+from typing import Callable
 import numpy as np
 
 from bipedsim import runner
@@ -32,11 +35,24 @@ DRAKE_INITIAL_STATE = np.array([0.0, 0.0, 0.4, -2.0])
 """[stance, swing, stancedot, swingdot] of Drake's example, rad and rad/s."""
 DRAKE_ACCURACY = 1e-4
 """The accuracy Drake's example sets on its simulator context."""
+DRAKE_DEFAULT_SLOPE = 0.0525
+"""rad, CompassGaitParams' default (read from Drake where it is installed)."""
 DRAKE_SIGNS = -1.0
 """Drake's leg angles and rates have the opposite sign of models/compass's (positive: foot ahead)."""
 
 
-def drake_walk(steps: int, repeat: int) -> dict | None:
+@dataclass
+class Walker:
+    """One engine ready to walk on a slope (rad): `run` walks from a fresh start and returns its wall
+    time (s), `summary` describes the last walk (simulated time, last period, post-impact state,
+    parameters)."""
+
+    slope: float
+    run: Callable[[], float]
+    summary: Callable[[], dict]
+
+
+def drake_walker(steps: int) -> Walker | None:
     """Drake's CompassGait through `steps` footstrikes, or None without Drake.
 
     A monitored pass finds the footstrike times (the stance toe's position, a discrete state, moves
@@ -80,38 +96,46 @@ def drake_walk(steps: int, repeat: int) -> dict | None:
     sim.AdvanceTo(2.0 * steps)  # one call, so that the timed passes take the same integration steps
     if len(strikes) < steps:
         raise RuntimeError(f"Drake's walker made {len(strikes)} footstrikes in {2.0 * steps:g} s, not {steps}")
-    times = []
-    for _ in range(repeat):
-        sim, context = simulator()
+    last: dict = {}
+
+    def run() -> float:
+        sim, last["context"] = simulator()
         start = time.perf_counter()
         sim.AdvanceTo(strikes[steps - 1])
         sim.AdvancePendingEvents()  # the strike's reset, if it is still pending at the end time
-        times.append(time.perf_counter() - start)
-    params = context.get_numeric_parameter(0)  # CompassGaitParams
-    return {"wall": min(times), "sim_time": strikes[steps - 1], "period": strikes[steps - 1] - strikes[steps - 2],
-            "post_impact": DRAKE_SIGNS * context.get_continuous_state_vector().CopyToVector(),
-            "slope": params.slope(),
-            "parameters": {"hip mass": params.mass_hip(), "leg mass": params.mass_leg(),
-                           "leg length": params.length_leg(), "hip to leg mass": params.center_of_mass_leg(),
-                           "gravity": params.gravity()}}
+        return time.perf_counter() - start
+
+    def summary() -> dict:
+        context = last["context"]
+        params = context.get_numeric_parameter(0)  # CompassGaitParams
+        return {"sim_time": strikes[steps - 1], "period": strikes[steps - 1] - strikes[steps - 2],
+                "post_impact": DRAKE_SIGNS * context.get_continuous_state_vector().CopyToVector(),
+                "parameters": {"hip mass": params.mass_hip(), "leg mass": params.mass_leg(),
+                               "leg length": params.length_leg(), "hip to leg mass": params.center_of_mass_leg(),
+                               "gravity": params.gravity()}}
+    return Walker(context.get_numeric_parameter(0).slope(), run, summary)
 
 
-def bipedsim_walk(slope: float, steps: int, repeat: int) -> dict:
+def bipedsim_walker(slope: float, steps: int) -> Walker:
     """The hybrid engine through `steps` footstrikes of scenario compass-passive-slope on `slope`
     (rad), from Drake's initial state in our signs."""
     built = runner.setup(load_scenario("compass-passive-slope", [_slope_override(slope)]))
     model = built.hybrid(WALKING_TOLERANCE)
     q, v = model.state(DRAKE_SIGNS * DRAKE_INITIAL_STATE, model.first_domain)
-    times, walked = [], []
-    for _ in range(repeat):
+    last: dict = {}
+
+    def run() -> float:
         start = time.perf_counter()
-        walked = model.walk(q, v, steps)
-        times.append(time.perf_counter() - start)
-    last = walked[-1]
-    return {"wall": min(times), "sim_time": sum(s.duration for s in walked), "period": last.duration,
-            "post_impact": built.robot.section_coordinates(last.q_next, last.v_next),
-            "violations": sum(len(s.violations) for s in walked),
-            "parameters": _compass_parameters(built.robot)}
+        last["walked"] = model.walk(q, v, steps)
+        return time.perf_counter() - start
+
+    def summary() -> dict:
+        walked = last["walked"]
+        return {"sim_time": sum(s.duration for s in walked), "period": walked[-1].duration,
+                "post_impact": built.robot.section_coordinates(walked[-1].q_next, walked[-1].v_next),
+                "violations": sum(len(s.violations) for s in walked),
+                "parameters": _compass_parameters(built.robot)}
+    return Walker(slope, run, summary)
 
 
 def _slope_override(slope: float) -> str:
@@ -166,19 +190,28 @@ def _time_calls(obj, method: str) -> list[float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=300, help="footstrikes each engine walks (default: 300)")
-    parser.add_argument("--repeat", type=int, default=3, help="timings of each; the fastest is kept (default: 3)")
+    parser.add_argument("--repeat", type=int, default=5,
+                        help="timings of each, taken in turns; the fastest is kept (default: 5)")
     parser.add_argument("--scenario-steps", type=int, default=20,
                         help="hybrid steps walked per scenario for the real-time factors (default: 20)")
     args = parser.parse_args()
 
-    drake = drake_walk(args.steps, args.repeat)
-    if drake is None:
+    drake_engine = drake_walker(args.steps)
+    if drake_engine is None:
         print("Drake is not installed (pip install -e '.[peers]'): the peer is skipped, bipedsim alone is timed "
               "on Drake's default slope, 0.0525 rad.")
-    ours = bipedsim_walk(drake["slope"] if drake else 0.0525, args.steps, args.repeat)
-    print(f"Passive compass gait, {args.steps} footstrikes from Drake's example state, slope "
-          f"{drake['slope'] if drake else 0.0525:g} rad (fastest of {args.repeat})")
-    engines = [("bipedsim hybrid", ours)] + ([("Drake CompassGait", drake)] if drake else [])
+    slope = drake_engine.slope if drake_engine is not None else DRAKE_DEFAULT_SLOPE
+    walkers = {"bipedsim hybrid": bipedsim_walker(slope, args.steps)}
+    if drake_engine is not None:
+        walkers["Drake CompassGait"] = drake_engine
+    walls = {name: [] for name in walkers}
+    for _ in range(args.repeat):  # interleaved, so that both see the machine alike
+        for name, walker in walkers.items():
+            walls[name].append(walker.run())
+    engines = [(name, {**walker.summary(), "wall": min(walls[name])}) for name, walker in walkers.items()]
+    ours, drake = engines[0][1], (engines[1][1] if drake_engine is not None else None)
+    print(f"Passive compass gait, {args.steps} footstrikes from Drake's example state, slope {slope:g} rad "
+          f"(fastest of {args.repeat}, the engines taking turns)")
     print(f"  {'':28s}" + "".join(f"{name:>20s}" for name, _ in engines))
     for key in ours["parameters"]:
         print(f"  {key:28s}" + "".join(f"{e['parameters'][key]:20.6g}" for _, e in engines))
@@ -189,8 +222,7 @@ def main() -> None:
     for i, label in enumerate(("stance", "swing", "stance rate", "swing rate")):
         print(f"  {'post-impact ' + label:28s}" + "".join(f"{e['post_impact'][i]:20.6f}" for _, e in engines))
     print(f"  admissibility violations (bipedsim): {ours['violations']}")
-    exact = runner.analyze(load_scenario("compass-passive-slope", [_slope_override(drake["slope"] if drake else 0.0525)]),
-                           "hybrid")
+    exact = runner.analyze(load_scenario("compass-passive-slope", [_slope_override(slope)]), "hybrid")
     print(f"  reference: the gait's fixed point by Newton's method at ANALYSIS_TOLERANCE has period {exact.period:.6f} s; "
           + ", ".join(f"{name} {e['period'] - exact.period:+.1e} s" for name, e in engines) + " from it")
     if drake:
