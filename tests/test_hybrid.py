@@ -62,9 +62,9 @@ def test_gait_is_admissible_and_has_the_published_period(passive):
 
 def test_walking_tolerance_keeps_the_gait_and_its_eigenvalues(passive):
     """Walks integrate at WALKING_TOLERANCE (1e-5), analysis at 1e-11: the looser setting settles
-    within 1e-5 of the fixed point (measured: 3.0e-6), with the period within 1e-5 s (1.3e-6 s), and
+    within 1e-5 of the fixed point (measured: 2.6e-6), with the period within 1e-5 s (5.8e-7 s), and
     its return map's central-difference eigenvalues (step 1e-3) are within 1e-3 of the tight ones
-    (1.1e-4)."""
+    (1.3e-4)."""
     robot, tight, fp = passive
     loose = HybridModel(robot, tight.ground, tight.controller, tolerance=WALKING_TOLERANCE)
     q, v = robot.state_from_section(SPONG_POST_IMPACT * [1, 1, G_SCALE, G_SCALE])
