@@ -31,7 +31,6 @@ class RestrictedMap:
         self._free = [i for i in range(len(self._section_q)) if self._section_q[i] not in outputs]
         if not self._free:
             raise FixedPointError("the HZD outputs control every section joint: no zero dynamics")
-        self._section = model.section
         self._x_guess = np.asarray(x_guess, dtype=float).copy()
         self.dimension = 2 * len(self._free) - 1
 
@@ -49,7 +48,7 @@ class RestrictedMap:
         def residual(angles: np.ndarray) -> np.ndarray:
             q, v = self.model.state(np.concatenate([angles, np.zeros(n)]))
             y = controller.outputs(q, v)[0]
-            guard = self.model.guard_value(self._section, np.concatenate([q, v]))
+            guard = self.model.guard_value(self.model.section, np.concatenate([q, v]))
             return np.concatenate([y, [guard], angles[self._free[1:]] - z[:k]])
 
         angles = newton(residual, self._x_guess[:n].copy(), tol=1e-13, forward=True, error=FixedPointError,

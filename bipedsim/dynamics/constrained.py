@@ -66,11 +66,9 @@ class Dynamics:
         the angular rows in the frame's own axes obey (R' omega)' = R' alpha (omega x omega = 0)."""
         if c.local_axes:
             return _held_rows(self.contact_axes(c), c.row_index)
-        try:
-            return self._ground_selections[c.rows]
-        except KeyError:
-            S = self._ground_selections[c.rows] = _held_rows(self.R_WG, c.row_index)
-            return S
+        if c.rows not in self._ground_selections:
+            self._ground_selections[c.rows] = _held_rows(self.R_WG, c.row_index)
+        return self._ground_selections[c.rows]
 
     def _held(self, constraints: tuple[Constraint, ...], with_drift: bool) -> tuple[np.ndarray, np.ndarray | None]:
         """Stacked J and (with_drift) J_dot v of the constraints, from the kinematics last computed:

@@ -245,7 +245,7 @@ class HybridModel:
         solver = DOP853(lambda t, y: self.flow(t, y, domain, step, t_step), t0, y0, t_end,
                         rtol=self.tolerance, atol=self.tolerance)
         watch = partial(self._watch, domain, frames, step=step, t0=t_step)
-        direction = {"foot_height": -1.0, "joint": float(domain.guard.direction)}.get(domain.guard.kind, -1.0)
+        direction = float(domain.guard.direction) if domain.guard.kind == "joint" else -1.0  # heights, forces fall
         flow = _Flow([t0], [y0], [None], [])
         time_tolerance = _EVENT_TIME_TOLERANCE * self.tolerance
         t, values = t0, watch(t0, y0)
