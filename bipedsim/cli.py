@@ -1,6 +1,6 @@
 """The `bipedsim` command: list scenarios, describe a robot model, run a scenario in MuJoCo, analyze its
-periodic gait, draw an SHS walker's footprints, sweep a scenario key, tabulate the symmetric hybrid
-systems of Razavi et al. 2017.
+periodic gait, draw report figures, compare two gaits, draw an SHS walker's footprints, sweep a
+scenario key, tabulate the symmetric hybrid systems of Razavi et al. 2017.
 
 Exit status: 0 when the requested steps were walked (or the analysis succeeded), 1 when the walker
 fell (or Newton's method failed), 2 for bad input.
@@ -14,27 +14,24 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from bipedsim.errors import BipedsimError, FixedPointError, InputError
 from bipedsim.scenario import available_scenarios, load_scenario
 
-RECORD_RATE_HZ = 100.0
-"""Frames per second of simulation time in a rerun recording."""
 
 
-def _progress(total: int, stream=sys.stderr):
-    """A one-line progress bar on a terminal; silent when stderr is not a terminal."""
-    if not stream.isatty():
-        return None
-    width = 40
+def _bar(args, total: int | None, unit: str, what: str):
+    """A progress bar on stderr (tqdm): off with --quiet and when stderr is not a terminal."""
+    from tqdm import tqdm
 
-    def show(done: int) -> None:
-        filled = width * done // total
-        stream.write(f"\r  [{'#' * filled}{'.' * (width - filled)}] {done}/{total} steps")
-        if done == total:
-            stream.write("\n")
-        stream.flush()
+    return tqdm(total=total, unit=unit, desc=what, leave=False, file=sys.stderr,
+                disable=True if getattr(args, "quiet", False) else None)
 
-    return show
+
+def _steps_progress(bar):
+    """A run's progress callback (steps completed so far) driving `bar`."""
+    return lambda done: bar.update(done - bar.n)
 
 
 def _table(rows: list[tuple[str, str]]) -> str:
@@ -65,12 +62,14 @@ def _write_json(path: str | None, data: dict) -> None:
 
 
 def cmd_list(args) -> int:
+    rows = [("scenario", "robot            controller  description")]
     for name in available_scenarios():
         try:
-            description = load_scenario(name).description
+            s = load_scenario(name)
+            rows.append((name, f"{s.robot:16s} {s.controller:11s} {s.description}"))
         except InputError as exc:
-            description = f"(invalid: {exc})"
-        print(f"{name:28s} {description}")
+            rows.append((name, f"(invalid: {exc})"))
+    print(_table(rows))
     return 0
 
 
@@ -117,6 +116,29 @@ def cmd_model(args) -> int:
     return 0
 
 
+def _outcome(summary: dict) -> str:
+    """One line on how a run ended: fell, converged, or not (and whether it was too short to tell)."""
+    steps, window = summary["steps_completed"], summary["convergence_window"]
+    tolerance, residual = summary["convergence_tolerance"], summary["poincare_residual"]
+    if summary["fell"]:
+        return f"FELL at step {steps}: {summary['fall_reason']}"
+    if summary["converged"]:
+        return f"walked {steps} steps, converged to a period-{summary['period']} gait"
+    if steps < window + 1:
+        return (f"walked {steps} steps: too few to judge convergence (the {window}-step window needs "
+                f"{window + 1}; convergence.window sets it)")
+    if residual is not None and residual < tolerance:
+        return (f"walked {steps} steps, settling (last change {residual:.2g}) but not yet within {tolerance:g} over "
+                f"the last {window} steps: the run is shorter than its transient and the window need; walk more steps")
+    return f"walked {steps} steps, not converged (tolerance {tolerance:g} over {window} steps)"
+
+
+def _record_every(scenario) -> int:
+    from bipedsim.io.recording import ticks_per_frame
+
+    return ticks_per_frame(scenario.control_period_s)
+
+
 def cmd_run(args) -> int:
     from bipedsim import runner
 
@@ -124,24 +146,19 @@ def cmd_run(args) -> int:
     _writable("--json", args.json)
     _writable("--record", args.record)
     steps = args.steps or scenario.steps
-    record_every = max(1, round(1.0 / (RECORD_RATE_HZ * scenario.control_period_s))) if args.record else 0
     print(f"{scenario.name}: {scenario.description}")
-    report = runner.run(scenario, steps, record_every=record_every, progress=_progress(steps))
-    summary = report.summary()
+    with _bar(args, steps, "step", "walking") as bar:
+        report = runner.run(scenario, steps, record_every=_record_every(scenario) if args.record else 0,
+                            progress=_steps_progress(bar))
+    summary = {"overrides": list(args.set), **report.summary()}
     _write_json(args.json, summary)
     if args.record:
         from bipedsim.io.recording import write_recording
 
         write_recording(Path(args.record), report.setup.simulation(), report.result, scenario.name)
 
-    if summary["fell"]:
-        outcome = f"FELL at step {summary['steps_completed']}: {summary['fall_reason']}"
-    elif summary["converged"]:
-        outcome = f"walked {steps} steps, converged to a period-{summary['period']} gait"
-    else:
-        outcome = f"walked {steps} steps, not converged (tolerance {scenario.tolerance:g} over {scenario.window} steps)"
     rows = [
-        ("outcome", outcome),
+        ("outcome", _outcome(summary)),
         ("steps", f"{summary['steps_completed']} / {steps}"),
         ("Poincare residual", _fmt(summary["poincare_residual"])),
         ("mean speed", _fmt(summary["mean_speed_mps"], "m/s")),
@@ -162,19 +179,49 @@ def cmd_run(args) -> int:
     return 1 if summary["fell"] else 0
 
 
+def _record_analysis(analysis, path: Path) -> None:
+    """`analyze --record`: one step of the orbit through the fixed point, on the analysed engine, and
+    the eigenvalues."""
+    from bipedsim.io.recording import write_analysis_recording
+    from bipedsim.io.samples import hybrid_step_samples
+
+    built, fp = analysis.setup, analysis.fixed_point
+    sim = built.simulation()
+    if analysis.engine == "mujoco":
+        orbit = sim.section_to_section(fp.x, record_every=_record_every(built.scenario))[2]
+        samples = orbit.trajectory.arrays()
+    else:
+        model, orbit = built.hybrid(), None
+        samples = hybrid_step_samples(model, model.gait_step(fp.x))
+    write_analysis_recording(path, sim, samples, f"{built.scenario.name}-{analysis.engine}", fp.eigenvalues, orbit)
+
+
+def _engine_path(path: str, engine: str, engines: tuple[str, ...]) -> Path:
+    """The recording of one engine: PATH itself, or PATH-ENGINE.rrd when both engines are analysed."""
+    p = Path(path)
+    return p if len(engines) == 1 else p.with_name(f"{p.stem}-{engine}{p.suffix}")
+
+
 def cmd_analyze(args) -> int:
     from bipedsim import runner
 
     scenario = load_scenario(args.scenario, args.set)
     _writable("--json", args.json)
     engines = ("hybrid", "mujoco") if args.engine == "both" else (args.engine,)
+    for engine in engines:
+        _writable("--record", args.record and str(_engine_path(args.record, engine, engines)))
     results = {}
     for engine in engines:
         try:
-            results[engine] = runner.analyze(scenario, engine).summary()
+            with _bar(args, None, "map", f"{engine}: warm-up and return maps") as bar:
+                analysis = runner.analyze(scenario, engine, progress=bar.update)
         except FixedPointError as exc:
             print(f"{scenario.name} ({engine}): no fixed point: {exc}", file=sys.stderr)
+            _write_json(args.json, {"scenario": scenario.name, "engine": engine, "error": str(exc), **results})
             return 1
+        results[engine] = analysis.summary()
+        if args.record:
+            _record_analysis(analysis, _engine_path(args.record, engine, engines))
     if len(engines) == 1:
         _write_json(args.json, results[engines[0]])
     else:
@@ -204,6 +251,8 @@ def cmd_analyze(args) -> int:
         violations = results["hybrid"]["violations"]
         rows.append(("admissible (hybrid)", "yes" if not violations else
                      f"NO, {len(violations)} violation(s); first: {violations[0]}"))
+    if args.record:
+        rows += [(f"recording ({e})", str(_engine_path(args.record, e, engines))) for e in engines]
     section = first["section_domain"]
     print(f"{scenario.name}: period-one gait on the section at the guard of domain '{section}' "
           "(hybrid: the rigid state there; mujoco: the state just before its event)")
@@ -219,7 +268,9 @@ def cmd_sweep(args) -> int:
 
     load_scenario(args.scenario, args.set)  # a bad scenario fails before any run
     _writable("--json", args.json)
-    rows = runner.sweep(args.scenario, args.key, args.values, args.steps, args.set, args.workers or os.cpu_count() or 1)
+    with _bar(args, len(args.values), "run", f"sweeping {args.key}") as bar:
+        rows = runner.sweep(args.scenario, args.key, args.values, args.steps, args.set,
+                            args.workers or os.cpu_count() or 1, progress=bar.update)
     _write_json(args.json, {"scenario": args.scenario, "key": args.key, "steps": args.steps, "rows": rows})
     speeds = [r["mean_speed_mps"] for r in rows]
     walked = all(r["steps_completed"] == args.steps and r["converged"] for r in rows)
@@ -240,6 +291,108 @@ def cmd_sweep(args) -> int:
     lines.append(("mean speed", trend if walked else "not every run walked and converged"))
     print(_table(lines))
     return 0 if walked else 1
+
+
+def _gait(args, spec: str, steps: int | None, engine: str = "mujoco"):
+    """A Gait from a scenario (walked on `engine`) or from a `run --json` file (walked again from its
+    scenario and overrides: a run is a function of them; the step records must match the file's)."""
+    from bipedsim import runner
+    from bipedsim.io.figures import gait_of_run, gait_of_walk
+
+    overrides, recorded = list(args.set), None
+    if spec.endswith(".json"):
+        try:
+            recorded = json.loads(Path(spec).read_text())
+            name, overrides, steps = recorded["scenario"], recorded["overrides"], recorded["steps_requested"]
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise InputError(f"{spec}: expected the JSON of `bipedsim run --json` (with 'scenario', 'overrides', "
+                             f"'steps_requested'): {exc}") from exc
+        if engine != "mujoco":
+            raise InputError(f"{spec}: a run file is a MuJoCo run; --engine {engine} applies to scenarios")
+    else:
+        name = spec
+    scenario = load_scenario(name, overrides)
+    label = f"{scenario.name} ({engine})" if not recorded else f"{Path(spec).name} ({scenario.name})"
+    if engine == "hybrid":
+        built, model, walked, fell = runner.hybrid_walk(scenario, steps)
+        return built, gait_of_walk(model, built.simulation(), walked, label, fell)
+    with _bar(args, steps or scenario.steps, "step", f"walking {scenario.name}") as bar:
+        report = runner.run(scenario, steps, record_every=_record_every(scenario), progress=_steps_progress(bar))
+    if recorded is not None:
+        again = [s["pre_impact"] for s in report.summary()["steps"]]
+        if again != [s["pre_impact"] for s in recorded["steps"]]:
+            raise InputError(f"{spec}: its step records differ from a new run of '{scenario.name}' with its "
+                             f"overrides (a different scenario file or bipedsim version?)")
+    return report.setup, gait_of_run(report.setup.simulation(), report.result, label)
+
+
+def cmd_report(args) -> int:
+    """Figures of one gait: phase portraits, eigenvalues, convergence, contact forces, torque use."""
+    from bipedsim import runner
+    from bipedsim.io import figures
+
+    out = Path(args.out)
+    _writable("--out", str(out / "phase_portraits.png"))
+    built, gait = _gait(args, args.run, args.steps)
+    title = gait.label
+    try:
+        with _bar(args, None, "map", f"{args.engine}: fixed point") as bar:
+            analysis = runner.analyze(built.scenario, args.engine, progress=bar.update)
+        gait.fixed_point = analysis.fixed_point.x
+        eigenvalues = analysis.fixed_point.eigenvalues
+    except FixedPointError as exc:
+        print(f"{built.scenario.name} ({args.engine}): no fixed point, so no eigenvalue figure: {exc}", file=sys.stderr)
+        eigenvalues = None
+    written = [figures.phase_portraits([gait], out / "phase_portraits.png", title),
+               figures.convergence_plot([gait], out / "convergence.png", title),
+               figures.contact_plot([gait], out / "contact_forces.png", title),
+               figures.torque_plot([gait], out / "torque_use.png", title)]
+    if eigenvalues is not None:
+        written.insert(1, figures.eigenvalue_plot(eigenvalues, out / "eigenvalues.png",
+                                                  f"{title}: Poincare eigenvalues ({args.engine} engine)"))
+    print(f"{title}: {len(gait.pre_impact)} steps" + (f", fell: {gait.fell}" if gait.fell else "")
+          + (f"; fixed point and eigenvalues on the {args.engine} engine" if eigenvalues is not None else ""))
+    print(_table([("figure", str(path)) for path in written]))
+    return 1 if gait.fell else 0
+
+
+def cmd_compare(args) -> int:
+    """Two gaits side by side: a table and overlaid phase portraits."""
+    _writable("--out", args.out)
+    gaits = [_gait(args, spec, args.steps, engine)[1] for spec, engine in ((args.a, args.engine_a), (args.b, args.engine_b))]
+    if gaits[0].names != gaits[1].names:
+        raise InputError(f"compare {args.a} {args.b}: their robots have different section coordinates "
+                         f"({', '.join(gaits[0].names)} against {', '.join(gaits[1].names)})")
+    tail = args.tail
+    rows = [("", "  ".join(f"{g.label:>28s}" for g in gaits))]
+
+    def row(label: str, values: list[float | None], digits: int = 5) -> tuple[str, str]:
+        return label, "  ".join(f"{'-':>28s}" if x is None or not math.isfinite(x) else f"{x:28.{digits}f}" for x in values)
+
+    def mean(g, values) -> float | None:
+        return float(np.mean(values[-tail:])) if len(values) else None
+
+    rows.append(("steps walked", "  ".join(f"{len(g.pre_impact):>28d}" for g in gaits)))
+    rows.append(("fell", "  ".join(f"{(g.fell or 'no')[:28]:>28s}" for g in gaits)))
+    for i, name in enumerate(gaits[0].names):
+        rows.append(row(f"pre-impact {name}", [float(g.pre_impact[-1, i]) if len(g.pre_impact) else None for g in gaits]))
+    rows.append(row(f"mean period (last {tail}), s", [mean(g, g.periods) for g in gaits]))
+    rows.append(("last step change (max norm)", "  ".join(
+        f"{np.abs(g.pre_impact[-1] - g.pre_impact[-2]).max():28.2e}" if len(g.pre_impact) > 1 else f"{'-':>28s}"
+        for g in gaits)))
+    rows.append(row("min normal force, N", [float(g.min_normal_force.min()) if len(g.min_normal_force) else None
+                                          for g in gaits], 3))
+    rows.append(row("max friction use", [float(g.max_friction_ratio.max() / g.friction) if len(g.max_friction_ratio)
+                                         else None for g in gaits], 4))
+    if len(gaits[0].pre_impact) and len(gaits[1].pre_impact):
+        a, b = gaits[0].pre_impact[-1], gaits[1].pre_impact[-1]
+        rows.append(("B - A, last pre-impact", ", ".join(f"{n} {y - x:+.2e}" for n, x, y in zip(gaits[0].names, a, b))))
+    from bipedsim.io.figures import phase_portraits
+
+    phase_portraits(gaits, Path(args.out), f"{gaits[0].label} vs {gaits[1].label}", last=tail)
+    rows.append(("figure", args.out))
+    print(_table(rows))
+    return 1 if any(g.fell for g in gaits) else 0
 
 
 def cmd_shs_table(args) -> int:
@@ -288,7 +441,8 @@ def cmd_footprint(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="bipedsim", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    sub.add_parser("list", help="print every scenario with a one-line description").set_defaults(func=cmd_list)
+    sub.add_parser("list", help="print every scenario with its robot, controller and a one-line description"
+                   ).set_defaults(func=cmd_list)
 
     model = sub.add_parser("model", help="describe a robot model: source, sizes, contacts, domains, section, "
                                          "limits, MuJoCo vs Pinocchio discrepancy")
@@ -296,39 +450,86 @@ def build_parser() -> argparse.ArgumentParser:
     model.add_argument("--json", metavar="FILE", help="write the description as JSON to FILE")
     model.set_defaults(func=cmd_model)
 
-    def scenario_args(p):
+    def scenario_args(p, json_help: str, with_progress: bool = True):
         p.add_argument("scenario", help="scenario name (scenarios/NAME.toml) or path to a .toml file")
-        p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                       help="override a scenario value by its dotted key, e.g. scene.slope_deg=4.0 (degrees)")
-        p.add_argument("--json", metavar="FILE", help="write the results as JSON to FILE")
+        scenario_overrides(p)
+        p.add_argument("--json", metavar="FILE", help=json_help)
+        if with_progress:
+            quiet(p)
 
+    def scenario_overrides(p):
+        p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                       help="override a scenario value by its dotted key, in the key's unit, e.g. "
+                            "scene.slope_deg=4.0 (degrees); repeatable")
+
+    def quiet(p):
+        p.add_argument("--quiet", action="store_true", help="no progress bar (there is none when stderr is not a terminal)")
+
+    steps_help = "steps to walk (default: the scenario's)"
+    from bipedsim.io.recording import RECORD_RATE_HZ
+
+    record_help = f"write a rerun recording to FILE.rrd ({RECORD_RATE_HZ:g} frames per simulated second)"
     run = sub.add_parser("run", help="simulate a scenario in MuJoCo")
-    scenario_args(run)
-    run.add_argument("--steps", type=int, help="number of steps to walk (default: the scenario's)")
-    run.add_argument("--record", metavar="FILE.rrd", help=f"write a rerun recording ({RECORD_RATE_HZ:g} frames per simulated second)")
+    scenario_args(run, "write the summary and the step records as JSON to FILE")
+    run.add_argument("--steps", type=int, help=steps_help)
+    run.add_argument("--record", metavar="FILE.rrd", help=record_help)
     run.set_defaults(func=cmd_run)
 
     analyze = sub.add_parser("analyze", help="find the periodic gait and its Poincare eigenvalues")
-    scenario_args(analyze)
+    scenario_args(analyze, "write the fixed point, eigenvalues, period (s) and margins as JSON to FILE "
+                           "(on failure: the error)")
     analyze.add_argument("--engine", choices=("hybrid", "mujoco", "both"), default="hybrid",
-                         help="hybrid: rigid-contact model; mujoco: the MuJoCo loop; both: side by side")
+                         help="hybrid: rigid-contact model; mujoco: the MuJoCo loop; both: side by side (default: hybrid)")
+    analyze.add_argument("--record", metavar="FILE.rrd", help="write one step of the orbit through the fixed point "
+                         "and the eigenvalues against the unit circle to FILE.rrd (with --engine both: FILE-hybrid.rrd "
+                         "and FILE-mujoco.rrd)")
     analyze.set_defaults(func=cmd_analyze)
+
+    report = sub.add_parser("report", help="PNG figures of a gait: phase portraits with the fixed point, Poincare "
+                                           "eigenvalues, convergence, contact forces, torque use")
+    report.add_argument("run", metavar="RUN.json|SCENARIO",
+                        help="a `run --json` file (walked again from its scenario and overrides, checked against "
+                             "the file) or a scenario")
+    report.add_argument("--out", required=True, metavar="DIR", help="directory for the PNG files")
+    report.add_argument("--steps", type=int, help=steps_help + "; a run file's own otherwise")
+    report.add_argument("--engine", choices=("mujoco", "hybrid"), default="mujoco",
+                        help="engine whose fixed point and eigenvalues are drawn (default: mujoco, the run's own)")
+    scenario_overrides(report)
+    quiet(report)
+    report.set_defaults(func=cmd_report)
+
+    compare = sub.add_parser("compare", help="two runs, two engines or two scenarios side by side: a table and "
+                                             "overlaid phase portraits")
+    compare.add_argument("a", metavar="A", help="a `run --json` file or a scenario")
+    compare.add_argument("b", metavar="B", help="a `run --json` file or a scenario")
+    compare.add_argument("--engine-a", choices=("mujoco", "hybrid"), default="mujoco",
+                         help="engine that walks A when it is a scenario (default: mujoco)")
+    compare.add_argument("--engine-b", choices=("mujoco", "hybrid"), default="mujoco",
+                         help="engine that walks B when it is a scenario (default: mujoco)")
+    compare.add_argument("--out", required=True, metavar="FILE.png", help="the overlaid phase portraits")
+    compare.add_argument("--steps", type=int, help=steps_help + "; a run file's own otherwise")
+    compare.add_argument("--tail", type=int, default=10, help="steps drawn and averaged at the end of each walk "
+                                                               "(default: 10)")
+    scenario_overrides(compare)
+    quiet(compare)
+    compare.set_defaults(func=cmd_compare)
 
     prints = sub.add_parser("footprint", help="hip and COM footprints of an SHS scenario beside its SHS ally "
                                               "(Razavi et al. 2017, Figs. 18-19)")
-    scenario_args(prints)
+    scenario_args(prints, "write the paths (m), energies (J/kg) and means (m) as JSON to FILE", with_progress=False)
     prints.add_argument("--out", required=True, metavar="FILE.png", help="the figure (png, svg or pdf)")
     prints.add_argument("--steps", type=int, default=40, help="steps of each MuJoCo walk (default: 40)")
     prints.set_defaults(func=cmd_footprint)
 
     sweep = sub.add_parser("sweep", help="walk a scenario once per value of one of its keys (e.g. a speed sweep)")
     sweep.add_argument("scenario", help="scenario name (scenarios/NAME.toml) or path to a .toml file")
-    sweep.add_argument("key", help="dotted key to sweep, e.g. controller.params.pitch")
-    sweep.add_argument("values", nargs="+", help="its values (read as TOML, like --set)")
-    sweep.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override another scenario value")
+    sweep.add_argument("key", help="dotted key to sweep, e.g. controller.params.pitch (rad)")
+    sweep.add_argument("values", nargs="+", help="its values, in the key's unit (read as TOML, like --set)")
+    scenario_overrides(sweep)
     sweep.add_argument("--steps", type=int, default=100, help="steps of each run (default: 100)")
     sweep.add_argument("--workers", type=int, help="processes running the walks (default: one per core)")
-    sweep.add_argument("--json", metavar="FILE", help="write the rows as JSON to FILE")
+    sweep.add_argument("--json", metavar="FILE", help="write the rows (speeds m/s, lengths m, periods s) as JSON to FILE")
+    quiet(sweep)
     sweep.set_defaults(func=cmd_sweep)
 
     table = sub.add_parser("shs-table", help="the symmetric-hybrid-system table of Razavi et al. 2017 (Example 26)")
@@ -341,6 +542,9 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if getattr(args, "steps", None) is not None and args.steps < 1:
         print("bipedsim: error: --steps: expected a positive number of steps", file=sys.stderr)
+        return 2
+    if getattr(args, "tail", None) is not None and args.tail < 2:
+        print("bipedsim: error: --tail: expected at least 2 steps", file=sys.stderr)
         return 2
     if getattr(args, "workers", None) is not None and args.workers < 1:
         print("bipedsim: error: --workers: expected a positive number of processes", file=sys.stderr)

@@ -14,7 +14,7 @@ import numpy as np
 
 from bipedsim.analysis.poincare import FixedPoint, find_fixed_point
 from bipedsim.analysis.verdict import Verdict, judge
-from bipedsim.engines.hybrid import ANALYSIS_TOLERANCE, WALKING_TOLERANCE, HybridModel
+from bipedsim.engines.hybrid import ANALYSIS_TOLERANCE, WALKING_TOLERANCE, HybridModel, HybridStep
 from bipedsim.engines.mujoco import RunResult, Simulation, StepRecord, StopRules
 from bipedsim.engines.mujoco.records import Event
 from bipedsim.errors import Fall, FixedPointError
@@ -205,13 +205,13 @@ def difference(a: dict, b: dict) -> dict:
     }
 
 
-def analyze(scenario: Scenario, engine: str) -> Analysis:
+def analyze(scenario: Scenario, engine: str, progress: Callable[[], None] | None = None) -> Analysis:
     """Find the period-one gait of the scenario on `engine` ('hybrid' or 'mujoco') and linearize it, on
     the guard of the scenario's section domain (`analysis.section`; default: the footstrike).
 
     Newton's method starts from the section state that the engine reaches in WARMUP_STEPS steps
     from the scenario's initial state (on the hybrid engine at WALKING_TOLERANCE; Newton at
-    ANALYSIS_TOLERANCE).
+    ANALYSIS_TOLERANCE). `progress` is called after each warm-up walk and each return-map evaluation.
 
     Raises:
         FixedPointError: Newton's method failed (the message says where and why).
@@ -219,19 +219,29 @@ def analyze(scenario: Scenario, engine: str) -> Analysis:
     built = setup(scenario)
     q, v, pre_impact = built.initial_state()
     robot = built.robot
+    tick = progress or (lambda: None)
+
+    def counted(return_map: Callable[[np.ndarray], np.ndarray]) -> Callable[[np.ndarray], np.ndarray]:
+        def evaluate(x: np.ndarray) -> np.ndarray:
+            x_next = return_map(x)
+            tick()
+            return x_next
+        return evaluate
+
     if engine == "hybrid":
         model, walker = built.hybrid(), built.hybrid(WALKING_TOLERANCE)
         try:
             if pre_impact:
                 q, v, _ = model.reset(robot.relabeling_domain, q, v)
             step = walker.walk(q, v, WARMUP_STEPS)[-1]
+            tick()
         except Fall as fall:
             raise FixedPointError(f"the hybrid walker fell during the {WARMUP_STEPS} warm-up steps that "
                                   f"seed Newton's method: {fall}") from fall
         # A rigid footstrike cannot turn a walker with a free heading that is not turning: the heading
         # is neutral (its eigenvalue 1 is left out).
         x0 = _newton_seed(robot, robot.section_coordinates(step.q_minus, step.v_minus))
-        fp = find_fixed_point(model.return_map, x0, step=scenario.jacobian_step[engine],
+        fp = find_fixed_point(counted(model.return_map), x0, step=scenario.jacobian_step[engine],
                               neutral=robot.neutral_section_index)
         period = model.section_to_section(fp.x)[1]
         gait = model.gait_step(fp.x)
@@ -240,6 +250,7 @@ def analyze(scenario: Scenario, engine: str) -> Analysis:
                         violations=[str(v) for v in gait.violations])
     sim = built.simulation()
     warmup = sim.run(q, v, WARMUP_STEPS, pre_impact=pre_impact)
+    tick()
     if warmup.fell:
         raise FixedPointError(f"the MuJoCo walker fell during the {WARMUP_STEPS} warm-up steps "
                               f"that seed Newton's method: {warmup.fall_reason}")
@@ -249,7 +260,7 @@ def analyze(scenario: Scenario, engine: str) -> Analysis:
                               f"section domain '{sim.section.name}'")
     # No neutral coordinates here: MuJoCo's soft footstrike loads both feet for a moment, and on a slope
     # that turns a walker with a free heading (models/compass3d_divider/README.md).
-    fp = find_fixed_point(sim.return_map, _newton_seed(robot, seed[-1]), tol=1e-9, step=scenario.jacobian_step[engine])
+    fp = find_fixed_point(counted(sim.return_map), _newton_seed(robot, seed[-1]), tol=1e-9, step=scenario.jacobian_step[engine])
     _, period, result = sim.section_to_section(fp.x)
     post_impact = result.steps[0].post_impact if sim.section.relabel else None
     return Analysis(engine, built, fp, post_impact, period, sim.section.name)
@@ -266,15 +277,41 @@ def _sweep_row(name: str, overrides: list[str], key: str, value: str, steps: int
 
 
 def sweep(name: str, key: str, values: list[str], steps: int, overrides: list[str] | None = None,
-          workers: int = 1) -> list[dict]:
+          workers: int = 1, progress: Callable[[], None] | None = None) -> list[dict]:
     """Walk scenario `name` (with `overrides`) once per value of the dotted key `key` (values as TOML
-    text, like --set), `steps` steps each, in `workers` processes. One row per value, in order."""
+    text, like --set), `steps` steps each, in `workers` processes. One row per value, in order;
+    `progress` is called as each row comes in."""
     overrides = list(overrides or [])
     for value in values:  # bad input fails here, before any run
         load_scenario(name, overrides + [f"{key}={value}"])
+    tick = progress or (lambda: None)
+    rows = []
     if workers <= 1:
-        return [_sweep_row(name, overrides, key, value, steps) for value in values]
+        for value in values:
+            rows.append(_sweep_row(name, overrides, key, value, steps))
+            tick()
+        return rows
     from concurrent.futures import ProcessPoolExecutor
 
     with ProcessPoolExecutor(workers) as pool:
-        return list(pool.map(_sweep_row, *zip(*[(name, overrides, key, value, steps) for value in values])))
+        for row in pool.map(_sweep_row, *zip(*[(name, overrides, key, value, steps) for value in values])):
+            rows.append(row)
+            tick()
+    return rows
+
+
+def hybrid_walk(scenario: Scenario, steps: int | None = None) -> tuple[Setup, HybridModel, list[HybridStep], str | None]:
+    """Walk the scenario on the hybrid model (WALKING_TOLERANCE) from its initial state: (setup, model,
+    the steps walked, why it fell or None)."""
+    built = setup(scenario)
+    q, v, pre_impact = built.initial_state()
+    model = built.hybrid(WALKING_TOLERANCE)
+    walked: list[HybridStep] = []
+    try:
+        if pre_impact:
+            q, v, _ = model.reset(built.robot.relabeling_domain, q, v)
+        for step in model.steps(q, v, steps or scenario.steps):
+            walked.append(step)
+    except Fall as fall:
+        return built, model, walked, str(fall)
+    return built, model, walked, None

@@ -96,6 +96,11 @@ class Controller(ABC):
     def torques(self, x: ControlInput) -> np.ndarray:
         """Actuator torques u (robot.nu,) in N m, for the relabeled robot (stance leg = 'left')."""
 
+    def virtual_constraints(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """(y, dy/dt) of the controller's virtual constraints at a relabeled state, for recordings;
+        None for a controller without outputs."""
+        return None
+
     def reset(self) -> None:
         """Forget what earlier steps left behind (called as a MuJoCo run starts): a run, and so each
         evaluation of MuJoCo's return map, then depends on its initial state alone."""

@@ -85,6 +85,9 @@ class HZDController(Controller):
             second = second + (dd00 * e0 + dd10 * de0) / fade**2
         return value, first / self._span, second / self._span**2
 
+    def virtual_constraints(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.outputs(q, v)[:2]
+
     def outputs(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(y, dy/dt, J_y, d2h/dtheta2) of the virtual constraints at a relabeled state."""
         s = (self.phase(q) - self.params["theta_plus"]) / self._span

@@ -80,6 +80,9 @@ class SHSController(Controller):
         return tuple(data.oMf[f.frame_id].translation.copy()
                      for f in (self.hip_point, self._swing_foot, self._stance_foot))
 
+    def virtual_constraints(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.outputs(q, v)[:2]
+
     def outputs(self, q: np.ndarray, v: np.ndarray):
         """(y, dy/dt, J, drift) with dy/dt = J v and d2y/dt2 = J a + drift, for the six outputs."""
         p, nv = self.params, self.robot.nv

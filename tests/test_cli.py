@@ -15,10 +15,12 @@ RUN_KEYS = {"scenario", "steps_requested", "steps_completed", "fell", "fall_reas
 MODEL_KEYS = {"name", "source", "nq", "nv", "nu", "mass_kg", "domains", "section", "actuator_limits", "max_discrepancy"}
 
 
-def test_list_prints_every_scenario(capsys):
+def test_list_prints_every_scenario_with_robot_and_controller(capsys):
     assert main(["list"]) == 0
-    names = [line.split()[0] for line in capsys.readouterr().out.splitlines()]
-    assert tuple(names) == available_scenarios() and "compass-passive-slope" in names
+    header, *rows = [line.split() for line in capsys.readouterr().out.splitlines()]
+    assert header[:3] == ["scenario", "robot", "controller"]
+    assert tuple(row[0] for row in rows) == available_scenarios()
+    assert ["compass-passive-slope", "compass", "passive"] in [row[:3] for row in rows]
 
 
 def test_run_writes_the_json_contract(tmp_path, capsys):
@@ -110,3 +112,37 @@ def test_model_describes_every_robot_and_writes_the_json_contract(tmp_path, caps
 def test_model_of_an_unknown_robot_exits_2(capsys):
     assert main(["model", "bolts"]) == 2
     assert "unknown robot 'bolts'; known robots: atrias8, bolt" in capsys.readouterr().err
+
+
+def test_a_run_too_short_for_its_window_says_so(capsys):
+    assert main(["run", "compass-passive-slope", "--steps", "5"]) == 0
+    assert "too few to judge convergence (the 50-step window needs 51" in capsys.readouterr().out
+
+
+def test_a_settling_run_is_not_called_unconverged(capsys):
+    """60 steps from the off-cycle start: the last change is tiny, the 50-step window still holds the transient."""
+    assert main(["run", "compass-passive-slope", "--steps", "60", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "settling (last change" in out and "walk more steps" in out
+
+
+def test_a_failed_analysis_writes_its_error_as_json(tmp_path, capsys):
+    out = tmp_path / "analysis.json"
+    status = main(["analyze", "compass-passive-slope", "--set", "stop.max_step_duration_s=0.2", "--json", str(out)])
+    assert status == 1
+    written = json.loads(out.read_text())
+    assert written["engine"] == "hybrid" and "warm-up" in written["error"]
+    assert "no fixed point" in capsys.readouterr().err
+
+
+def test_every_option_says_its_unit_or_kind():
+    """Help for each numeric option names a unit or what is counted."""
+    from bipedsim.cli import build_parser
+
+    parser = build_parser()
+    commands = parser._subparsers._group_actions[0].choices
+    for name, command in commands.items():
+        for action in command._actions:
+            if action.type in (int, float) or (action.dest == "set"):
+                assert any(word in (action.help or "") for word in ("steps", "unit", "processes", "degrees", "s)")), \
+                    f"bipedsim {name} {action.option_strings}: help without a unit: {action.help!r}"

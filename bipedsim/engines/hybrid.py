@@ -25,11 +25,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import partial
-from typing import Callable
+from typing import Callable, Iterator
 
 import numpy as np
 import pinocchio as pin
-from scipy.integrate import DOP853
+from scipy.integrate import DOP853, solve_ivp
 from scipy.optimize import brentq
 
 from bipedsim.dynamics.admissibility import (
@@ -109,6 +109,7 @@ class HybridStep:
         max_friction_ratio: largest |tangential| / normal of any contact over the step.
         swing_clearance: how close the swing leg's contact points came to the ground between lift-off
             and footstrike (`admissibility.swing_clearance`), m; NaN with the scuffing exemption.
+        flows: per phase, (domain name, the integrator's accepted times, the states [q, v] there).
     """
 
     q_start: np.ndarray
@@ -125,6 +126,7 @@ class HybridStep:
     min_normal_force: float = np.inf
     max_friction_ratio: float = 0.0
     swing_clearance: float = np.nan
+    flows: list[tuple[str, list[float], list[np.ndarray]]] = field(default_factory=list)
 
 
 class HybridModel:
@@ -163,9 +165,13 @@ class HybridModel:
     def _input(self, domain: Domain, t: float, q: np.ndarray, v: np.ndarray, step: int, step_time: float) -> ControlInput:
         return ControlInput(t, q, v, "left" if step % 2 == 0 else "right", step, step_time, domain)
 
+    def torques(self, domain: Domain, t: float, q, v, step: int = 0, t0: float = 0.0) -> np.ndarray:
+        """The controller's torques at (q, v) in a domain, `step` having begun at t0."""
+        return self.controller.torques(self._input(domain, t, q, v, step, t - t0))
+
     def constrained(self, domain: Domain, t: float, q, v, step: int = 0, t0: float = 0.0):
         """(acceleration, multipliers) in a domain."""
-        tau = self.robot.B.dot(self.controller.torques(self._input(domain, t, q, v, step, t - t0)))
+        tau = self.robot.B.dot(self.torques(domain, t, q, v, step, t0))
         return self.dynamics.constrained_acceleration(q, v, tau, domain.constraints)
 
     def flow(self, t: float, y: np.ndarray, domain: Domain, step: int = 0, t0: float = 0.0) -> np.ndarray:
@@ -336,6 +342,7 @@ class HybridModel:
             flow = self._integrate(domain, y, t, t_end, step, t0, frames)
             t, y = flow.times[-1], flow.states[-1]
             record.phases.append(Phase(domain.name, t_phase, t))
+            record.flows.append((domain.name, flow.times, flow.states))
             for ti, yi, multipliers in zip(flow.times, flow.states, flow.multipliers):
                 self._check_phase(domain, ti, yi, step, t0, record, worst, multipliers)
             if frames:
@@ -371,12 +378,28 @@ class HybridModel:
         Raises:
             Fall: as `step`, with the time on that clock.
         """
-        walked: list[HybridStep] = []
+        return list(self.steps(q, v, steps))
+
+    def steps(self, q: np.ndarray, v: np.ndarray, steps: int) -> Iterator[HybridStep]:
+        """`walk`, one step at a time (the steps before a Fall are kept by the caller)."""
         t = 0.0
         for k in range(steps):
-            walked.append(self.step(q, v, t0=t, step=k))
-            q, v, t = walked[-1].q_next, walked[-1].v_next, t + walked[-1].duration
-        return walked
+            walked = self.step(q, v, t0=t, step=k)
+            yield walked
+            q, v, t = walked.q_next, walked.v_next, t + walked.duration
+
+    def resample(self, record: HybridStep, step: int, rate_hz: float) -> list[tuple[str, np.ndarray, np.ndarray]]:
+        """Each phase of `record` (the walk's `step`-th) as (domain, times, states) at `rate_hz` and its
+        ends, integrated again from the phase's first state at the engine's tolerance: for recordings
+        and figures, where the integrator's accepted points lie too far apart."""
+        t_step = record.phases[0].t_start
+        phases = []
+        for name, times, states in record.flows:
+            grid = np.append(np.arange(times[0], times[-1], 1.0 / rate_hz), times[-1])
+            solution = solve_ivp(self.flow, (times[0], times[-1]), states[0], method="DOP853", t_eval=grid,
+                                 args=(self.domains[name], step, t_step), rtol=self.tolerance, atol=self.tolerance)
+            phases.append((name, grid, solution.y.T))
+        return phases
 
     def _check_clearance(self, swing: list, record: HybridStep, worst: dict) -> None:
         """Swing-foot clearance over the step (eq. 28): for each swing contact point the lowest height

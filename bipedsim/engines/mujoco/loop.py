@@ -238,15 +238,16 @@ class Simulation:
         """
         return self.section_to_section(x)[0]
 
-    def section_to_section(self, x: np.ndarray) -> tuple[np.ndarray, float, RunResult]:
+    def section_to_section(self, x: np.ndarray, record_every: int = 0) -> tuple[np.ndarray, float, RunResult]:
         """(next section coordinates, time between the two section events in s, the run) from a
         section state: one step from the footstrike, or from another domain's guard through the
-        footstrike to that guard again."""
+        footstrike to that guard again (its trajectory kept every `record_every` ticks, as `run`)."""
         q, v = self.section_state(x)
         if self.section.relabel:
-            result = self.run(q, v, 1, pre_impact=True)
+            result = self.run(q, v, 1, pre_impact=True, record_every=record_every)
         else:
-            result = self.run(q, v, 2, start=self.robot.domains[self.section.next], until=self.section)
+            result = self.run(q, v, 2, start=self.robot.domains[self.section.next], until=self.section,
+                              record_every=record_every)
         if result.fell:
             raise Fall(result.fall_reason, result.sim_time)
         if self.section.relabel:
@@ -278,7 +279,7 @@ class Simulation:
         landing_of = {leg: self._point_index(leg, relabeling.guard.point) for leg in LEGS}
         landing_slot = {leg: list(self._leg_points[leg]).index(landing_of[leg]) for leg in LEGS}
         foot_of = {leg: int(self._leg_points[leg][0]) for leg in LEGS}
-        self._trajectory = Trajectory(list(found_adr), normal)
+        self._trajectory = Trajectory(list(found_adr))
         for leg in LEGS:
             self._enable_contact(leg, True)
 
@@ -428,7 +429,7 @@ class Simulation:
                     or (tick % WARNING_CHECK == 0 and self._warnings.any()) or not t == t:
                 return records, events, self._fall(t, step.start_time, check_warnings=True)
             if record_every and tick % record_every == 0:
-                self._trajectory.add(t, qpos, d)
+                self._trajectory.add(t, qpos, qvel, d, domain.name, stance, controller.virtual_constraints(q, v))
             previous = None if struck else (t, qpos, qvel, d.qacc.copy(), q)
             tick += 1
             if not substeps_after_tick:

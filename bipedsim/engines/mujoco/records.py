@@ -98,22 +98,30 @@ class StepRecord:
 
 
 class Trajectory:
-    """States sampled during a run for recording: time, qpos, ctrl, body poses, foot normal forces."""
+    """States sampled during a run, for recordings and figures: per sample the time, qpos, qvel, ctrl,
+    each contact point's force from the floor (world axes), the active domain, the physical stance
+    leg and the controller's virtual-constraint outputs (y, dy/dt; empty when it has none). Poses,
+    centre of mass and energies follow from qpos and qvel (`bipedsim.io.states`)."""
 
-    def __init__(self, force_adr: list[int], normal: np.ndarray):
+    def __init__(self, force_adr: list[int]):
         self._force_index = np.array([[adr + 1, adr + 2, adr + 3] for adr in force_adr])  # per point: f_x, f_y, f_z
-        self._normal = normal
-        self.samples: dict[str, list] = {k: [] for k in ("time", "qpos", "ctrl", "xpos", "xquat", "normal_force")}
+        self.samples: dict[str, list] = {k: [] for k in ("time", "qpos", "qvel", "ctrl", "contact_force", "domain",
+                                                          "stance", "output", "output_rate")}
 
-    def add(self, t: float, qpos: np.ndarray, d: mujoco.MjData) -> None:
-        """Append the state at t (positions and contact forces of `d` belong to t, see the loop's doc)."""
+    def add(self, t: float, qpos: np.ndarray, qvel: np.ndarray, d: mujoco.MjData, domain: str, stance: str,
+            outputs: tuple[np.ndarray, np.ndarray] | None) -> None:
+        """Append the state at t (the contact forces of `d` belong to t, see the loop's doc)."""
         s = self.samples
         s["time"].append(t)
         s["qpos"].append(qpos)
+        s["qvel"].append(qvel)
         s["ctrl"].append(d.ctrl.copy())
-        s["xpos"].append(d.xpos[1:].copy())
-        s["xquat"].append(d.xquat[1:].copy())
-        s["normal_force"].append(-(d.sensordata[self._force_index] @ self._normal))  # the floor pushes up
+        s["contact_force"].append(-d.sensordata[self._force_index])  # the sensors give the foot's force on the floor
+        s["domain"].append(domain)
+        s["stance"].append(stance)
+        y, dy = outputs if outputs is not None else (np.zeros(0), np.zeros(0))
+        s["output"].append(y)
+        s["output_rate"].append(dy)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.array(v) for k, v in self.samples.items()}
