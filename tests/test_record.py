@@ -71,3 +71,30 @@ def test_sampled_energy_is_the_dynamics_energy():
 def test_unwritable_recording_exits_2_before_running(capsys):
     assert main(["run", "compass-passive-slope", "--steps", "1", "--record", "/proc/forbidden.rrd"]) == 2
     assert "--record" in capsys.readouterr().err
+
+
+BOLT_WITHOUT_TORQUES = """
+description = "ODRI Bolt without torques: it falls"
+robot = "bolt"
+steps = 5
+
+[controller]
+type = "passive"
+
+[initial_state]
+coordinates = { roll = 0.0, pitch = 0.0, haa_stance = 0.0, hfe_stance = 0.3, kfe_stance = -0.6, haa_swing = 0.0, hfe_swing = 0.5, kfe_swing = -1.0, droll = 0.0, dpitch = 0.0, dhaa_stance = 0.0, dhfe_stance = 0.0, dkfe_stance = 0.0, dhaa_swing = 0.0, dhfe_swing = 0.0, dkfe_swing = 0.0 }
+
+[stop]
+min_hip_height_m = 0.15
+"""
+
+
+def test_a_fall_is_recorded_with_its_reason_and_the_urdf_meshes(tmp_path):
+    """Bolt's meshes come from example-robot-data's URDF; the run falls and the recording says why."""
+    scenario = tmp_path / "bolt-falls.toml"
+    scenario.write_text(BOLT_WITHOUT_TORQUES)
+    path = tmp_path / "bolt.rrd"
+    assert main(["run", str(scenario), "--record", str(path), "--quiet"]) == 1
+    printed = _printed(path)
+    assert "/events/fall" in printed and "Mesh3D" in printed
+    assert "/world/robot/FL_LOWER_LEG" in printed

@@ -117,6 +117,7 @@ class UrdfSource:
     def robot_spec(self) -> mujoco.MjSpec:
         spec = mujoco.MjSpec.from_string(self.path.read_text().replace("package://", f"{self._package_dir}/"))
         spec.compiler.fusestatic = False
+        spec.compiler.discardvisual = False  # keep the meshes (no contact: see below) for recordings
         spec.option.timestep = self.timestep
         bodies = {body.name: body for body in spec.bodies}
         model = self._loader.robot.model
