@@ -53,7 +53,7 @@ class Setup:
         x = np.array([self.scenario.initial_coordinates[n] for n in self.robot.section_names])
         pre_impact = self.scenario.initial_section == "pre_impact"
         domain = self.robot.relabeling_domain if pre_impact else self.robot.first_domain
-        return *self.hybrid().state(x, domain), pre_impact
+        return *self.hybrid().dynamics.section_state(x, domain.constraints, self.scenario.initial_frame), pre_impact
 
 
 def setup(scenario: Scenario) -> Setup:

@@ -4,20 +4,30 @@ A scenario is `scenarios/<name>.toml`. Loading validates every key against a sch
 wrong types, non-finite numbers, unknown robot, controller or coordinate names are errors that name the
 file and the key) and returns a frozen `Scenario`. `--set KEY=VALUE` overrides go through the same
 validation, with the override named as the source.
+
+A controller parameter may take a scenario value by default (its field's `inherit`, e.g. the ground
+slope of a controlled symmetry from `scene.slope_deg`), so that one scenario key sets both. Initial
+states are given in the world's frame or, with `initial_state.frame = "ground"`, relative to the
+ground normal: the same coordinates then start the same motion on any slope.
 """
 
 from __future__ import annotations
 
 import copy
+import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
+import numpy as np
+
 from bipedsim import SCENARIOS_DIR
+from bipedsim.dynamics import Dynamics
 from bipedsim.engines.mujoco.scene import control_substeps
-from bipedsim.errors import InputError
-from bipedsim.model.robot import available_robots, load_robot
+from bipedsim.errors import InputError, ModelError
+from bipedsim.model.robot import Robot, available_robots, load_robot
+from bipedsim.model.terrain import GROUND, SECTION_FRAMES, WORLD, Ground
 from bipedsim.schema import Field, validate
 from controllers import CONTROLLERS
 
@@ -34,12 +44,16 @@ SCHEMA = {
     },
     "controller": {
         "type": Field(str, choices=lambda: tuple(CONTROLLERS), doc="controller family"),
-        "params": Field(dict, default={}, item=object, doc="controller parameters (validated by the controller)"),
+        "params": Field(dict, default={}, item=object,
+                        doc="controller parameters (validated by the controller; some default to scenario values)"),
     },
     "initial_state": {
         "section": Field(str, default="post_impact", choices=SECTIONS,
                          doc="whether the coordinates are just after or just before an impact"),
         "coordinates": Field(dict, doc="Poincare-section coordinates by name, rad and rad/s"),
+        "frame": Field(str, default=WORLD, choices=SECTION_FRAMES,
+                       doc="what the coordinates' angles are measured from: the world's vertical, or the "
+                           "ground's normal (the state on level ground turned with the ground)"),
     },
     "sim": {
         "control_period_s": Field(float, default=0.001, positive=True,
@@ -97,6 +111,7 @@ class Scenario:
     controller_params: Mapping[str, Any]
     initial_section: str
     initial_coordinates: Mapping[str, float]
+    initial_frame: str
     control_period_s: float
     timestep_s: float
     align_impacts: bool
@@ -173,7 +188,8 @@ def load_scenario(name: str, overrides: list[str] | None = None) -> Scenario:
 
     robot = load_robot(values["robot"])
     controller_class = CONTROLLERS[values["controller"]["type"]]
-    params = validate(values["controller"]["params"], controller_class.parameters, source, "controller.params.")
+    params = validate(values["controller"]["params"], controller_class.parameters, source, "controller.params.",
+                      context=values)
     coordinates = values["initial_state"]["coordinates"]
     expected = robot.section_names
     for key in coordinates:
@@ -202,6 +218,7 @@ def load_scenario(name: str, overrides: list[str] | None = None) -> Scenario:
         controller_params=params,
         initial_section=values["initial_state"]["section"],
         initial_coordinates={k: coordinates[k] for k in expected},
+        initial_frame=_frame(values, robot, source),
         control_period_s=period,
         timestep_s=timestep,
         align_impacts=values["sim"]["align_impacts"],
@@ -216,6 +233,20 @@ def load_scenario(name: str, overrides: list[str] | None = None) -> Scenario:
         hybrid_agreement=values["checks"]["hybrid_agreement"],
         eigenvalue_agreement=values["checks"]["eigenvalue_agreement"],
     )
+
+
+def _frame(values: dict, robot: Robot, source: str) -> str:
+    """initial_state.frame, checked: on a slope, the robot's joints must turn the state with the ground."""
+    frame, slope = values["initial_state"]["frame"], math.radians(values["scene"]["slope_deg"])
+    if frame == GROUND and slope:
+        x = np.array([values["initial_state"]["coordinates"][n] for n in robot.section_names])
+        domain = robot.relabeling_domain if values["initial_state"]["section"] == "pre_impact" else robot.first_domain
+        try:
+            Dynamics(robot, Ground(slope, values["scene"]["friction"]).axes).section_state(x, domain.constraints, frame)
+        except ModelError as exc:
+            raise InputError(f"{source}: key 'initial_state.frame': robot '{robot.name}' cannot start this state "
+                             f"relative to a {values['scene']['slope_deg']:g} degree ground: {exc}") from exc
+    return frame
 
 
 def _section(name: str, robot, source: str) -> str:

@@ -29,6 +29,10 @@ class Field:
         choices: allowed values (for strings), or a callable returning them (resolved lazily).
         minimum / maximum: inclusive bounds for numbers.
         positive: the number must be > 0.
+        inherit: a dotted key of the document that encloses this table (e.g. `scene.slope_deg` of the
+            scenario that sets a controller's parameters) whose value the key takes when it is absent,
+            validated as this field; `validate` resolves it when given that document as `context`,
+            and falls back on `default` without one.
     """
 
     kind: type
@@ -39,6 +43,7 @@ class Field:
     minimum: float | None = None
     maximum: float | None = None
     positive: bool = False
+    inherit: str = ""
 
     @property
     def required(self) -> bool:
@@ -128,12 +133,15 @@ def _check_value(value: Any, field: Field, source: str, key: str) -> Any:
     return value
 
 
-def validate(raw: Mapping[str, Any], schema: Schema, source: str, prefix: str = "") -> dict[str, Any]:
-    """Check `raw` against `schema`; return a new dict with defaults filled in.
+def validate(raw: Mapping[str, Any], schema: Schema, source: str, prefix: str = "",
+             context: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Check `raw` against `schema`; return a new dict with defaults filled in: a field's `inherit`
+    key of the (validated) enclosing document `context`, if given, else its `default`.
 
     Raises:
         InputError: for an unknown key, a missing required key, a wrong type, a non-finite number,
-            a value out of range or not among the choices.
+            a value out of range or not among the choices (an inherited value's message names the
+            key it came from too).
     """
     if not isinstance(raw, Mapping):
         raise _fail(source, prefix.rstrip(".") or "<top>", f"expected a table, got {raw!r}")
@@ -147,10 +155,25 @@ def validate(raw: Mapping[str, Any], schema: Schema, source: str, prefix: str = 
         if isinstance(entry, Field):
             if name in raw:
                 result[name] = _check_value(raw[name], entry, source, key)
+            elif entry.inherit and context is not None:
+                result[name] = _inherited(entry, context, source, key)
             elif entry.required:
                 raise _fail(source, key, f"missing; expected {_KIND_NAMES[entry.kind]} ({entry.doc})")
             else:
                 result[name] = entry.default
         else:
-            result[name] = validate(raw.get(name, {}), entry, source, key + ".")
+            result[name] = validate(raw.get(name, {}), entry, source, key + ".", context)
     return result
+
+
+def _inherited(field: Field, context: Mapping[str, Any], source: str, key: str) -> Any:
+    """The value of `field.inherit` in `context`, checked as `field` (the message names both keys)."""
+    value: Any = context
+    for part in field.inherit.split("."):
+        if not isinstance(value, Mapping) or part not in value:
+            raise _fail(source, key, f"takes its value from '{field.inherit}', which is not a key here")
+        value = value[part]
+    try:
+        return _check_value(value, field, source, key)
+    except InputError as exc:
+        raise InputError(f"{exc} (from '{field.inherit}')") from None

@@ -14,7 +14,8 @@ Full actuation lets the feedback impose the Euler-Lagrange equations of the almo
 
 whose functional Routhian (eq. 76) is the sagittal walker 1/2 theta_dot' D_theta theta_dot - V_fct with
 D_theta = M_r's theta block (the sagittal restriction) and V_fct the potential of gravity rotated by
-gamma in the walker's sagittal plane (controlled symmetries, sec. 6.3). By Theorem 16 a solution
+gamma in the walker's sagittal plane (controlled symmetries, sec. 6.3; gamma = `gait_slope_deg` -
+`ground_slope_deg`, as in `controllers.symmetry`). By Theorem 16 a solution
 that starts on the surface y_z = 0 (eqs. 84-85),
 
     y_z = phi_dot + D_phi^-1 (alpha phi + D_phitheta theta_dot),
@@ -25,13 +26,20 @@ Off the surface (after an impact) the correction of eq. 86 acts on phi_ddot alon
 dy_z/dt = -epsilon y_z.
 
 The theta-derivatives of M_r (the Coriolis terms of D_alpha, the gradients of W_alpha and V_alpha) are
-central differences along the constrained motions. The swing foot is kept level by its ankle (its
-tilt follows a critically damped response at `level_rate`), so that it lands level. The torques then
-follow from the dynamics under the active domain's constraints, a = a0 + A u, solved for zeta_ddot
-and the swing foot's tilting acceleration together.
+central differences along the constrained motions. The swing foot is kept level with the ground by its
+ankle (its tilt from the ground normal follows a critically damped response at `level_rate`), so that
+it lands flat. The torques then follow from the dynamics under the active domain's constraints,
+a = a0 + A u, solved for zeta_ddot and the swing foot's tilting acceleration together.
+
+On a slope the roll joint still turns about the world's forward axis, not the ground's, so M_r depends
+a little on phi and the reduction holds only approximately: on the compass3d, 2 deg up or down, the
+hybrid fixed point measured from the ground normal is within 1.6e-3 (the roll rate; the rest 3e-4) of
+flat ground's, and admissible.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pinocchio as pin
@@ -39,20 +47,19 @@ import pinocchio as pin
 from bipedsim.dynamics import Dynamics
 from bipedsim.errors import InputError, ModelError, SimulationError
 from bipedsim.model.constraints import Constraint, FrameContact, JointLock
+from bipedsim.model.terrain import Ground
 from bipedsim.schema import Field
 from controllers.base import ControlInput, Controller
-from controllers.symmetry import rotated_gravity
+from controllers.symmetry import SLOPE_PARAMETERS, rotated_gravity, shaping_rotation_deg
 
 _DERIVATIVE_STEP = 1e-5  # rad, for the central differences of M_r along the shape coordinates
-_WORLD = np.eye(3)
 
 
 class RouthianController(Controller):
     """Lagrangian shaping into L_alpha plus reduction-surface stabilization; see the module doc."""
 
     parameters = {
-        "slope_deg": Field(float, minimum=-30.0, maximum=30.0,
-                           doc="gamma of the sagittal controlled symmetry, degrees, positive = downhill in +x"),
+        **SLOPE_PARAMETERS,  # the sagittal controlled symmetry's gait and ground slopes
         "roll_joint": Field(str, doc="the almost-cyclic coordinate phi: a section joint whose body carries the "
                                      "walker's sagittal frame (the lean about the stance foot)"),
         "alpha": Field(float, positive=True, doc="lambda(phi) = -alpha phi, N m s/rad: roll decays at alpha / D_phi"),
@@ -63,7 +70,10 @@ class RouthianController(Controller):
 
     def __init__(self, robot, params):
         super().__init__(robot, params)
-        self.dynamics = Dynamics(robot)
+        # The ground's axes (forward, lateral, normal), in which the swing foot is levelled (a Ground's
+        # friction does not enter its axes).
+        self.R_WG = Ground(math.radians(self.params["ground_slope_deg"]), friction=1.0).axes
+        self.dynamics = Dynamics(robot, self.R_WG)
         swing = robot.legs["right"]
         if not len(swing.ankle_q):
             raise InputError(f"controller 'routhian': robot '{robot.name}' names no ankle_joints for its feet "
@@ -72,7 +82,8 @@ class RouthianController(Controller):
         self._swing_ankle_locks = tuple(JointLock(f"swing ankle {i}", int(i)) for i in swing.ankle_v)
         self.swing_tilt = (FrameContact(label="swing foot tilt", kind="flat", frame_id=swing.frame_id,
                                         rows=(3, 4), local_axes=False),)
-        self.gravity_local = rotated_gravity(robot.model, self.params["slope_deg"])
+        self.gamma_deg = shaping_rotation_deg(self.params)
+        self.gravity_local = rotated_gravity(robot.model, self.gamma_deg)
         self._shaped = pin.Model(robot.model)  # gravity rotated into the walker's sagittal frame, per call
         self._shaped_data, self._data = self._shaped.createData(), robot.model.createData()
         self.independent = robot.section_velocity_index
@@ -172,11 +183,12 @@ class RouthianController(Controller):
         return np.vstack([A[self.independent], J_tilt @ A])
 
     def swing_tilt_acceleration(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(J, J_dot v, target) of the swing foot's angular acceleration about the world x and y axes:
-        the target levels the foot (its z axis turned toward the vertical) with critical damping."""
+        """(J, J_dot v, target) of the swing foot's angular acceleration about the ground's forward and
+        lateral axes: the target levels the foot (its z axis turned toward the ground normal) with
+        critical damping."""
         J, drift = self.dynamics.jacobian_and_drift(q, v, self.swing_tilt)
         R = self.dynamics.data.oMf[self.swing_tilt[0].frame_id].rotation
-        tilt = np.cross(R[:, 2], _WORLD[:, 2])[:2]  # rotation that would level the foot, world x and y
+        tilt = (self.R_WG.T @ np.cross(R[:, 2], self.R_WG[:, 2]))[:2]  # the rotation that would level the foot
         omega = J @ v
         w = self.params["level_rate"]
         return J, drift, w**2 * tilt - 2.0 * w * omega

@@ -2,8 +2,11 @@
 
 The feedback K_gamma(q) = G(q) - G(Psi_gamma(q)) replaces gravity's generalized force by that of
 gravity rotated by gamma about the lateral axis (tilted toward the walking direction), so the robot
-on a ground of slope beta moves as the passive robot on a slope of beta + gamma: its gait on flat
-ground is the passive gait on gamma, rotated by gamma.
+on a ground of slope beta moves as the passive robot on a slope of beta + gamma. The controller is
+told the gait to mimic, `gait_slope_deg` (the virtual slope), and the ground's slope,
+`ground_slope_deg` (a scenario passes its `scene.slope_deg`), and rotates by their difference,
+gamma = gait slope - ground slope: on every ground its gait, measured from the ground normal, is the
+passive gait of the virtual slope (its gait on flat ground is that gait rotated by the virtual slope).
 
 K_gamma acts through the actuators; the active domain's contacts absorb the components along the
 directions they hold, so u solves B u + J' d_lambda = G(q) - G_gamma(q), a square system: single
@@ -20,8 +23,25 @@ import pinocchio as pin
 
 from bipedsim.dynamics import Dynamics
 from bipedsim.errors import InputError, SimulationError
-from bipedsim.schema import Field
+from bipedsim.schema import Field, Schema
 from controllers.base import DAMPED_JOINT_PARAMETERS, ControlInput, Controller, DampedJoints
+
+
+SLOPE_PARAMETERS: Schema = {
+    "gait_slope_deg": Field(float, minimum=-30.0, maximum=30.0,
+                            doc="slope of the passive gait the robot is made to walk (the virtual slope), "
+                                "degrees, positive = downhill in +x"),
+    "ground_slope_deg": Field(float, default=0.0, minimum=-30.0, maximum=30.0, inherit="scene.slope_deg",
+                              doc="slope of the ground the robot walks on, degrees, positive = downhill in +x; "
+                                  "in a scenario, its scene.slope_deg unless set here"),
+}
+"""Parameters of a controlled symmetry: the gait's slope and the ground's, rotated by their difference."""
+
+
+def shaping_rotation_deg(params) -> float:
+    """gamma = gait slope - ground slope, degrees: the rotation of gravity that makes a robot on the
+    ground feel the gait's slope."""
+    return params["gait_slope_deg"] - params["ground_slope_deg"]
 
 
 def rotated_gravity(model: pin.Model, slope_deg: float) -> np.ndarray:
@@ -35,15 +55,15 @@ class SymmetryController(Controller):
     """u = B^+ (G(q) - G_gamma(q)), with the stance contact's reaction taking up the rest; see the module doc."""
 
     parameters = {
-        "slope_deg": Field(float, minimum=-30.0, maximum=30.0,
-                           doc="gamma: the extra slope the robot is made to feel, degrees, positive = downhill in +x"),
+        **SLOPE_PARAMETERS,
         **DAMPED_JOINT_PARAMETERS,
     }
 
     def __init__(self, robot, params):
         super().__init__(robot, params)
+        self.gamma_deg = shaping_rotation_deg(self.params)
         self._rotated = pin.Model(robot.model)
-        self._rotated.gravity.linear = rotated_gravity(robot.model, self.params["slope_deg"])
+        self._rotated.gravity.linear = rotated_gravity(robot.model, self.gamma_deg)
         self._data, self._rotated_data = robot.model.createData(), self._rotated.createData()
         self.dynamics = Dynamics(robot)
         self.damped = DampedJoints(robot, self.params)

@@ -99,6 +99,46 @@ def test_state_from_section_pins_the_stance_foot(any_robot: Robot):
     np.testing.assert_allclose(robot.section_coordinates(q, v), x)
 
 
+def test_turning_the_robot_rigidly_keeps_its_motion(any_robot: Robot):
+    """`Robot.rotated` by 3 deg about the lateral axis (a ground's tilt), from a random state: every frame
+    lands where the rotation takes it (the feet turned with it), the kinetic energy is unchanged, the
+    centre of mass and the momentum turn, a free flyer's body-frame velocity is kept, and turning back
+    gives the state again. Gregg's divider yaws about the world vertical only: it cannot be turned."""
+    robot, model = any_robot, any_robot.model
+    q, v = random_state(robot, np.random.default_rng(7))
+    R = pin.rpy.rpyToMatrix(0.0, np.radians(3.0), 0.0)
+    if robot.name == "compass3d_divider":
+        with pytest.raises(ModelError, match="the robot's joints cannot turn it rigidly by this rotation"):
+            robot.rotated(q, v, R)
+        return
+    q_turned, v_turned = robot.rotated(q, v, R)
+    before, after = model.createData(), model.createData()
+    for data, state in ((before, (q, v)), (after, (q_turned, v_turned))):
+        pin.framesForwardKinematics(model, data, state[0])
+        pin.computeCentroidalMomentum(model, data, *state)
+    for f, frame in enumerate(model.frames):
+        if frame.parentJoint > 0:
+            np.testing.assert_allclose(after.oMf[f].translation, R @ before.oMf[f].translation, atol=1e-10)
+    for leg in LEGS:
+        for point in robot.legs[leg].contacts:
+            np.testing.assert_allclose(after.oMf[point.frame_id].rotation, R @ before.oMf[point.frame_id].rotation,
+                                       atol=1e-10)
+    assert pin.computeKineticEnergy(model, after, q_turned, v_turned) == pytest.approx(
+        pin.computeKineticEnergy(model, before, q, v), rel=1e-10)
+    np.testing.assert_allclose(after.com[0], R @ before.com[0], atol=1e-10)
+    np.testing.assert_allclose(after.hg.linear, R @ before.hg.linear, atol=1e-9)
+    np.testing.assert_allclose(after.hg.angular, R @ before.hg.angular, atol=1e-9)
+    for _, _, _, iv in robot.free_joints:
+        np.testing.assert_allclose(v_turned[iv:iv + 6], v[iv:iv + 6], atol=1e-9)
+    q_back, v_back = robot.rotated(q_turned, v_turned, R.T)
+    # 1e-8: the fixture's neck, a ball joint, spins by 2e-9 rad about the line through its body's points,
+    # which no point shows (the solver's steps there and back do not quite cancel); the rest to 3e-15.
+    np.testing.assert_allclose(pin.difference(model, q, q_back), 0.0, atol=1e-8)
+    np.testing.assert_allclose(v_back, v, atol=1e-8)
+    assert robot.rotated(q, v, np.eye(3))[0] is not q  # the identity: copies, unchanged
+    np.testing.assert_array_equal(robot.rotated(q, v, np.eye(3))[1], v)
+
+
 def test_model_description_errors_name_file_and_key(tmp_path):
     (tmp_path / "robot.toml").write_text('description = "x"\nmjcf = "missing.xml"\n')
     with pytest.raises(ModelError, match=r"robot.toml: key 'leg_length_m': missing; expected a finite number"):

@@ -16,7 +16,7 @@ from bipedsim.scenario import load_scenario
 from conftest import analysis
 from controllers import CONTROLLERS
 
-PARAMS = {"slope_deg": 3.0, "roll_joint": "hip_roll", "alpha": 20.0, "epsilon": 5.0}
+PARAMS = {"gait_slope_deg": 3.0, "roll_joint": "hip_roll", "alpha": 20.0, "epsilon": 5.0}
 # Sagittal start: compass-symmetry-flat's initial state (post-impact, off its limit cycle).
 SAGITTAL = np.array([0.27106, -0.27104, -1.0372, -0.3772])
 TIMES = np.linspace(0.0, 0.4, 9)
@@ -63,7 +63,7 @@ def test_on_the_surface_the_sagittal_motion_is_the_2d_controlled_symmetry_walker
     (the compass with ankles under controlled symmetry) from the same sagittal state."""
     robot, controller, model = walker3d
     robot2d = load_robot("compass_ankle")
-    planar = CONTROLLERS["symmetry"](robot2d, {"slope_deg": 3.0, "damped_joints": ["ankle_right"]})
+    planar = CONTROLLERS["symmetry"](robot2d, {"gait_slope_deg": 3.0, "damped_joints": ["ankle_right"]})
     model2d = HybridModel(robot2d, Ground(0.0, 1.0), planar)
     walk3d = flow(model, *on_surface(robot, controller, -0.05))
     walk2d = flow(model2d, *planar.dynamics.section_state(SAGITTAL, robot2d.first_domain.constraints))
@@ -85,6 +85,23 @@ def test_off_the_surface_y_z_decays_at_epsilon(walker3d):
     assert abs(y0) > 0.05
     for t, (q_t, v_t) in zip(TIMES, walk):
         assert controller.surface_output(q_t, v_t) == pytest.approx(y0 * np.exp(-PARAMS["epsilon"] * t), abs=1e-8)
+
+
+def test_on_a_slope_the_swing_foot_is_levelled_with_the_ground(walker3d):
+    """Told the ground's slope, the controller rotates gravity by the gait's slope minus it, and levels
+    the swing foot with the ground: a state turned with the ground (`Robot.rotated`) gets the level
+    state's levelling target, its tilt from the ground normal (not the vertical) and its tilting rate."""
+    robot, level, _ = walker3d
+    tilted = CONTROLLERS["routhian"](robot, {**PARAMS, "ground_slope_deg": 2.0})
+    assert (level.gamma_deg, tilted.gamma_deg) == (3.0, 1.0)
+    q, v = section_state(robot, level, 0.03, 0.2)
+    swing = robot.legs["right"]
+    q[swing.ankle_q] += [0.05, -0.03]  # the swing foot tilted and tilting
+    v[swing.ankle_v] += [0.5, 0.2]
+    q_tilted, v_tilted = robot.rotated(q, v, Ground(np.radians(2.0), 1.0).axes)
+    target = level.swing_tilt_acceleration(q, v)[2]
+    assert np.abs(target).max() > 1.0  # the foot turns: its levelling acts
+    np.testing.assert_allclose(tilted.swing_tilt_acceleration(q_tilted, v_tilted)[2], target, atol=1e-9)
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,8 @@ import pytest
 
 from bipedsim.errors import InputError
 from bipedsim.model.robot import available_robots
-from bipedsim.scenario import available_scenarios, load_scenario
+from bipedsim.scenario import SCHEMA, available_scenarios, load_scenario, scenario_path
+from bipedsim.schema import Field, validate
 from controllers import CONTROLLERS
 
 VALID = """
@@ -56,6 +57,8 @@ def test_valid_file_and_defaults(tmp_path):
      "theta_swing, dtheta_stance, dtheta_swing"),
     ("[scene]", "[sim]\ncontrol_period_s = 0.0007\n[scene]",
      "key 'sim.control_period_s': expected a whole multiple of the MuJoCo timestep 0.0005 s, got 0.0007 s"),
+    ("[initial_state]", '[initial_state]\nframe = "slope"',
+     "key 'initial_state.frame': expected one of world, ground; got 'slope'"),
 ])
 def test_bad_values_are_named(tmp_path, old, new, message):
     path = write(tmp_path, VALID.replace(old, new))
@@ -92,3 +95,74 @@ def test_overrides_are_applied_and_validated(tmp_path):
         load_scenario(path, ["scene.tilt=1"])
     with pytest.raises(InputError, match=r"--set 'slope': expected KEY=VALUE"):
         load_scenario(path, ["slope"])
+
+
+SYMMETRY = "compass-symmetry-flat"
+
+
+def test_initial_states_are_in_the_world_frame_unless_said(tmp_path):
+    assert load_scenario(write(tmp_path, VALID)).initial_frame == "world"
+    assert load_scenario(SYMMETRY).initial_frame == "ground"
+
+
+def test_a_controller_parameter_takes_its_scenario_value():
+    """The controlled symmetry's ground slope is scene.slope_deg unless the parameter is set."""
+    assert load_scenario(SYMMETRY).controller_params["ground_slope_deg"] == 0.0
+    assert load_scenario(SYMMETRY, ["scene.slope_deg=-2"]).controller_params["ground_slope_deg"] == -2.0
+    set_here = load_scenario(SYMMETRY, ["scene.slope_deg=-2", "controller.params.ground_slope_deg=1.5"])
+    assert set_here.controller_params["ground_slope_deg"] == 1.5
+
+
+def test_every_inherited_parameter_names_a_scenario_key():
+    for name, controller in CONTROLLERS.items():
+        for key, field in controller.parameters.items():
+            if field.inherit:
+                table = SCHEMA
+                for part in field.inherit.split("."):
+                    assert part in table, f"controller '{name}': parameter '{key}' inherits unknown '{field.inherit}'"
+                    table = table[part]
+                assert isinstance(table, Field) and table.kind is field.kind
+
+
+def test_inherited_values_are_validated_and_named():
+    schema = {"limit": Field(float, default=0.0, maximum=1.0, inherit="scene.x")}
+    assert validate({}, schema, "src", "p.") == {"limit": 0.0}  # no enclosing document: the default
+    assert validate({}, schema, "src", "p.", context={"scene": {"x": 0.5}}) == {"limit": 0.5}
+    assert validate({"limit": 0.25}, schema, "src", "p.", context={"scene": {"x": 0.5}}) == {"limit": 0.25}
+    with pytest.raises(InputError) as error:
+        validate({}, schema, "src", "p.", context={"scene": {"x": 2.0}})
+    assert str(error.value) == "src: key 'p.limit': expected a number <= 1.0, got 2.0 (from 'scene.x')"
+    with pytest.raises(InputError, match=re.escape("src: key 'p.limit': takes its value from 'scene.x', which is "
+                                                   "not a key here")):
+        validate({}, schema, "src", "p.", context={"scene": {}})
+
+
+def test_the_old_slope_parameter_is_named(tmp_path):
+    path = scenario_file(tmp_path, SYMMETRY, "gait_slope_deg = 3.0", "slope_deg = 3.0")
+    with pytest.raises(InputError) as error:
+        load_scenario(path)
+    assert str(error.value) == (f"{path}: key 'controller.params.slope_deg': unknown key; valid keys here: "
+                                "gait_slope_deg, ground_slope_deg, damped_joints, kp, kd")
+    path = scenario_file(tmp_path, SYMMETRY, "gait_slope_deg = 3.0, ", "")
+    with pytest.raises(InputError, match=re.escape(f"{path}: key 'controller.params.gait_slope_deg': missing; "
+                                                   "expected a finite number (slope of the passive gait")):
+        load_scenario(path)
+
+
+def test_a_robot_that_cannot_turn_with_the_ground_is_named():
+    """Gregg's divider yaws about the world vertical: on its 4 deg slope, a start that yaws cannot be
+    turned with the ground."""
+    with pytest.raises(InputError) as error:
+        load_scenario("compass3d-divider", ["initial_state.frame=ground"])
+    message = str(error.value)
+    assert message.startswith(f"{scenario_path('compass3d-divider')} with --set initial_state.frame=ground: key "
+                              "'initial_state.frame': robot 'compass3d_divider' cannot start this state relative "
+                              "to a 4 degree ground: "), message
+    assert "the robot's joints cannot turn its motion rigidly" in message
+
+
+def scenario_file(tmp_path, name: str, old: str, new: str) -> str:
+    """A copy of a shipped scenario with one text replaced."""
+    text = scenario_path(name).read_text()
+    assert old in text
+    return write(tmp_path, text.replace(old, new))

@@ -1,21 +1,29 @@
 """Controlled symmetries (Spong & Bullo 2005; tutorial sec. 6.3) on the compass with ankles: on any
-slope the controlled walker moves as the passive one on the slope it is made to feel."""
+slope the controlled walker moves as the passive one on the slope it is made to feel. The scenario
+sets only the ground's slope and the gait's: the controller takes the ground's from the scene, and
+the initial state, measured from the ground normal, starts the same gait on every slope."""
 
 import math
 
 import numpy as np
 import pytest
 
+from bipedsim import runner
 from bipedsim.analysis.poincare import find_fixed_point
 from bipedsim.engines.hybrid import HybridModel
 from bipedsim.engines.mujoco import Simulation
 from bipedsim.model.robot import load_robot
 from bipedsim.model.terrain import Ground
+from bipedsim.scenario import load_scenario
+from conftest import analysis
 from controllers import CONTROLLERS
 
 TARGET_DEG = 3.0  # the passive gait every controlled walker is made to walk
 SLOPES_DEG = [-3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0, 4.0]
 GUESS = np.array([-0.3237, 0.2190, -1.5012, -1.8008])  # near the passive 3 deg fixed point
+SCENARIO = "compass-symmetry-flat"
+WALKED_SLOPES_DEG = [-2.0, 4.0]  # the ends of the range where the hybrid gait is admissible with mu = 1.2
+MUJOCO_STEPS = 40
 
 
 def rotation(slope_deg: float) -> np.ndarray:
@@ -25,7 +33,8 @@ def rotation(slope_deg: float) -> np.ndarray:
 
 def controlled(slope_deg: float, friction: float = 1.0) -> tuple:
     robot = load_robot("compass_ankle")
-    controller = CONTROLLERS["symmetry"](robot, {"slope_deg": TARGET_DEG - slope_deg, "damped_joints": ["ankle_right"]})
+    controller = CONTROLLERS["symmetry"](robot, {"gait_slope_deg": TARGET_DEG, "ground_slope_deg": slope_deg,
+                                                  "damped_joints": ["ankle_right"]})
     ground = Ground(math.radians(slope_deg), friction)
     return robot, ground, controller, HybridModel(robot, ground, controller)
 
@@ -69,3 +78,58 @@ def test_mujoco_flat_gait_is_the_mujoco_passive_gait_rotated(passive_gait):
     relative = np.abs(converged[0.0] - converged[TARGET_DEG]) / np.abs(converged[TARGET_DEG])
     print(f"MuJoCo flat vs passive 3 deg (ground frame): relative differences {np.round(100 * relative, 3)} %")
     assert relative.max() < 0.02
+
+
+def from_ground_normal(built: runner.Setup, x: np.ndarray) -> np.ndarray:
+    """Section coordinates x of a pre-impact state (the world's) measured from the ground normal: its
+    full state turned back with the ground onto level ground."""
+    q, v = built.hybrid().dynamics.section_state(x, built.robot.relabeling_domain.constraints)
+    return built.robot.section_coordinates(*built.robot.rotated(q, v, built.ground.axes.T))
+
+
+@pytest.mark.parametrize("slope_deg", WALKED_SLOPES_DEG)
+def test_the_controller_takes_the_ground_slope_from_the_scene(slope_deg):
+    """`--set scene.slope_deg=...` alone sets the controller's ground slope: gamma = 3 deg - slope."""
+    controller = runner.setup(load_scenario(SCENARIO, [f"scene.slope_deg={slope_deg}"])).controller
+    assert controller.params["gait_slope_deg"] == TARGET_DEG and controller.params["ground_slope_deg"] == slope_deg
+    assert controller.gamma_deg == TARGET_DEG - slope_deg
+    mismatch = load_scenario(SCENARIO, [f"scene.slope_deg={slope_deg}", "controller.params.ground_slope_deg=1.0"])
+    assert mismatch.controller_params["ground_slope_deg"] == 1.0  # set on purpose, it wins
+
+
+@pytest.mark.parametrize("slope_deg", WALKED_SLOPES_DEG)
+def test_on_a_slope_the_scenario_has_the_flat_hybrid_gait(slope_deg):
+    """`bipedsim analyze` on a slope, nothing else set: the rigid fixed point, measured from the ground
+    normal, and its period are flat ground's (the warm-up from the scenario's initial state walks)."""
+    flat = analysis(SCENARIO, "hybrid")
+    tilted = runner.analyze(load_scenario(SCENARIO, [f"scene.slope_deg={slope_deg}"]), "hybrid")
+    difference = np.abs(from_ground_normal(tilted.setup, tilted.fixed_point.x) - flat.fixed_point.x).max()
+    print(f"slope {slope_deg:+.0f} deg: hybrid fixed point from the ground normal within {difference:.1e} of flat "
+          f"ground's, period {tilted.period - flat.period:+.1e} s")
+    assert difference < 1e-9 and abs(tilted.period - flat.period) < 1e-9
+    assert tilted.violations == []
+
+
+@pytest.fixture(scope="module")
+def flat_walk() -> runner.RunReport:
+    return runner.run(load_scenario(SCENARIO), MUJOCO_STEPS)
+
+
+@pytest.mark.parametrize("slope_deg", WALKED_SLOPES_DEG)
+def test_on_a_slope_the_scenario_walks_the_flat_mujoco_gait(flat_walk, slope_deg):
+    """`bipedsim run` on a slope, nothing else set: MuJoCo walks, and after MUJOCO_STEPS steps from the
+    same initial state (measured from the ground normal) the pre-impact state, measured so too, is flat
+    ground's: the leg angles to 3e-5 (-2 deg) and 1.3e-4 rad (4 deg), the rates to 0.026 and 0.0053
+    rad/s. Walking up 2 deg, where the rigid gait's ankle moment comes within 0.9 N m of the foot's
+    bound, MuJoCo's stance foot rocks on its rolling friction early in each step and the walk settles
+    slower (period 1 after about 100 steps; 4 deg: within 0.006 rad/s, a period-3 pattern of the
+    trailing foot's lift-off tick)."""
+    report = runner.run(load_scenario(SCENARIO, [f"scene.slope_deg={slope_deg}"]), MUJOCO_STEPS)
+    assert not report.result.fell, report.result.fall_reason
+    assert len(report.result.steps) == MUJOCO_STEPS
+    tilted = from_ground_normal(report.setup, report.result.steps[-1].pre_impact)
+    flat = flat_walk.result.steps[-1].pre_impact
+    angles, rates = np.abs(tilted - flat)[:2], np.abs(tilted - flat)[2:]
+    print(f"slope {slope_deg:+.0f} deg, step {MUJOCO_STEPS}: from the ground normal, angles within "
+          f"{angles.max():.1e} rad and rates within {rates.max():.1e} rad/s of flat ground's")
+    assert angles.max() < 1e-3 and rates.max() < 0.1

@@ -12,8 +12,10 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from bipedsim.errors import InputError
 from bipedsim.model.constraints import Constraint, FrameContact, JointLock
 from bipedsim.model.robot import Robot
+from bipedsim.model.terrain import GROUND, SECTION_FRAMES, WORLD
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -160,10 +162,26 @@ class Dynamics:
         v_plus = pin.impulseDynamics(self.model, self.data, q, v_minus, J)
         return v_plus, self.data.impulse_c.copy()
 
-    def section_state(self, x: np.ndarray, constraints: tuple[Constraint, ...]) -> tuple[np.ndarray, np.ndarray]:
+    def section_state(self, x: np.ndarray, constraints: tuple[Constraint, ...],
+                      frame: str = WORLD) -> tuple[np.ndarray, np.ndarray]:
         """The full relabeled state with section coordinates x, the stance foot at the origin, and the
         velocities the section leaves open (`Robot.open_velocity_directions`) solved so that the held
-        velocity components of `constraints` vanish."""
+        velocity components of `constraints` vanish.
+
+        `frame` (`bipedsim.model.terrain.SECTION_FRAMES`) says what x's angles are measured from:
+        WORLD, the world's vertical; GROUND, the normal of this ground (`R_WG`): the state is built on
+        level ground and turned with the ground about the origin, where the stance foot stands
+        (`Robot.rotated`), so that the same x gives the same motion relative to any ground. The held
+        rows are in the frame's own axes or the ground's, which turn with it: they still vanish.
+
+        Raises:
+            InputError: an unknown frame.
+            ModelError: the robot's joints cannot turn it with the ground (`Robot.rotated`).
+        """
+        if frame == GROUND:
+            return self.robot.rotated(*Dynamics(self.robot).section_state(x, constraints), self.R_WG)
+        if frame != WORLD:
+            raise InputError(f"section frame: expected one of {', '.join(SECTION_FRAMES)}; got {frame!r}")
         q, v = self.robot.state_from_section(x)
         J, _ = self.jacobian_and_drift(q, v, constraints)
         N = self.robot.open_velocity_directions(q)

@@ -684,6 +684,78 @@ class Robot:
         v = v - D @ (D.T @ v)
         return q, v + D @ np.linalg.lstsq(J @ D, -J @ v, rcond=None)[0]
 
+    # ------------------------------------------------------------------ rigid motions
+    def rotated(self, q: np.ndarray, v: np.ndarray, R_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) of the whole robot turned rigidly by the rotation R_W about the world origin: every
+        body's points at R_W p, moving at R_W p_dot. With R_W = R_WG of a ground through the origin
+        (`Ground.axes`), a state built on level ground with its stance foot at the origin becomes the
+        same state on that ground, its angles measured from the ground normal.
+
+        The joints absorb the motion, whatever they are: a floating base's placement (its body-frame
+        velocity unchanged), the angles of a hinge chain and the root's slides. They are solved, by
+        Gauss-Newton, so that the points that locate every body (its origin, centre of mass and
+        frames, the sites among them) land where the rotation takes them, and the velocities so that
+        those points move as the rotation says; a joint that moves none of them (a spherical foot's
+        ankle) keeps its value and rate. Identity: (q, v) unchanged.
+
+        Raises:
+            ModelError: the joints cannot turn the robot so (a planar robot turned out of its plane,
+                a root that yaws only about the world vertical turned while yawing).
+        """
+        q, v = np.array(q, dtype=float), np.array(v, dtype=float)
+        if np.array_equal(R_W, np.eye(3)):
+            return q, v
+        data = self.model.createData()
+        points, _ = self._material_points(q, data)
+        target = points @ np.asarray(R_W).T
+        turned = q.copy()
+        for _ in range(30):
+            points, J = self._material_points(turned, data)
+            error = (target - points).ravel()
+            if np.abs(error).max() < 1e-12:
+                break
+            turned = pin.integrate(self.model, turned, np.linalg.lstsq(J, error, rcond=None)[0])
+        else:
+            raise ModelError(f"{self._source}: the robot's joints cannot turn it rigidly by this rotation "
+                             f"(its bodies stay up to {np.abs(error).max():.3g} m off)")
+        _, J_before = self._material_points(q, data)
+        velocities = (J_before @ v).reshape(-1, 3) @ np.asarray(R_W).T
+        error = velocities.ravel() - J @ v
+        v_turned = v + np.linalg.lstsq(J, error, rcond=None)[0]
+        miss = np.abs(J @ v_turned - velocities.ravel()).max()
+        if miss > 1e-9 * max(1.0, np.abs(velocities).max()):
+            raise ModelError(f"{self._source}: the robot's joints cannot turn its motion rigidly by this rotation "
+                             f"(its bodies' velocities stay up to {miss:.3g} m/s off)")
+        return turned, v_turned
+
+    @cached_property
+    def _material_offsets(self) -> tuple[np.ndarray, np.ndarray]:
+        """(joint, position in the joint's frame) of the points that locate each body: the joint
+        frame's origin, the body's centre of mass and the model's frames on it (bodies, sites)."""
+        joints, offsets = [], []
+        for j in range(1, self.model.njoints):
+            joints += [j, j]
+            offsets += [np.zeros(3), self.model.inertias[j].lever.copy()]
+        for frame in self.model.frames:
+            if frame.parentJoint > 0 and frame.type in (pin.FrameType.BODY, pin.FrameType.OP_FRAME):
+                joints.append(frame.parentJoint)
+                offsets.append(frame.placement.translation.copy())
+        return np.array(joints), np.array(offsets)
+
+    def _material_points(self, q: np.ndarray, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
+        """The world positions (k x 3) of `_material_offsets` at q and their stacked linear-velocity
+        Jacobians (3k x nv), world axes."""
+        joints, offsets = self._material_offsets
+        pin.computeJointJacobians(self.model, data, q)
+        points, rows = [], []
+        for j, r in zip(joints, offsets):
+            placement = data.oMi[int(j)]
+            lever = placement.rotation @ r
+            J = pin.getJointJacobian(self.model, data, int(j), _LWA)
+            points.append(placement.translation + lever)
+            rows.append(J[:3] - pin.skew(lever) @ J[3:])
+        return np.array(points), np.vstack(rows)
+
 
 def _unit(n: int, i: int) -> np.ndarray:
     e = np.zeros(n)

@@ -13,6 +13,11 @@ from functools import cached_property
 
 import numpy as np
 
+WORLD, GROUND = "world", "ground"
+SECTION_FRAMES = (WORLD, GROUND)
+"""What a state's section angles are measured from: the world's vertical and axes, or the ground's
+normal and axes (the state built on level ground, then turned with the ground: `Robot.rotated`)."""
+
 
 @dataclass(frozen=True)
 class Ground:
