@@ -349,10 +349,16 @@ def cmd_report(args) -> int:
                figures.torque_plot([gait], out / "torque_use.png", title)]
     if eigenvalues is not None:
         written.insert(1, figures.eigenvalue_plot(eigenvalues, out / "eigenvalues.png",
-                                                  f"{title}: Poincare eigenvalues ({args.engine} engine)"))
+                                                  f"{title}\nPoincare eigenvalues, {args.engine} engine"))
     print(f"{title}: {len(gait.pre_impact)} steps" + (f", fell: {gait.fell}" if gait.fell else "")
           + (f"; fixed point and eigenvalues on the {args.engine} engine" if eigenvalues is not None else ""))
-    print(_table([("figure", str(path)) for path in written]))
+    rows = []
+    if eigenvalues is not None and len(gait.pre_impact):
+        offset = gait.pre_impact[-1] - gait.fixed_point
+        worst = int(np.argmax(np.abs(offset)))
+        rows += [("max |eigenvalue|", f"{np.abs(eigenvalues).max():.4f}"),
+                 ("last step - fixed point", f"{abs(offset[worst]):.2e} at most ({gait.names[worst]})")]
+    print(_table(rows + [("figure", str(path)) for path in written]))
     return 1 if gait.fell else 0
 
 
@@ -439,7 +445,7 @@ def cmd_footprint(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="bipedsim", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="bipedsim", description=" ".join(__doc__.split("\n\n")[0].split()))
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="print every scenario with its robot, controller and a one-line description"
                    ).set_defaults(func=cmd_list)

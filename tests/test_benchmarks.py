@@ -23,3 +23,11 @@ def test_peer_benchmark_without_drake_skips_the_peer_and_times_bipedsim(tmp_path
     assert "admissibility violations (bipedsim): 0" in done.stdout
     rows = {line.split()[0] for line in done.stdout.splitlines()[-5:]}
     assert {"compass-passive-slope", "atrias8-shs"} <= rows
+
+
+def test_recording_overhead_benchmark_times_both_runs(tmp_path):
+    done = subprocess.run([sys.executable, str(ROOT / "benchmarks/recording_overhead.py"), "compass-passive-slope",
+                           "--steps", "2", "--repeat", "1"], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert done.returncode == 0, done.stderr
+    row = done.stdout.splitlines()[-1].split()
+    assert row[0] == "compass-passive-slope" and float(row[1]) > 0 and float(row[2]) > 0 and row[3].endswith("%")

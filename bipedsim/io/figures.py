@@ -9,7 +9,7 @@ overlay any two.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -34,7 +34,9 @@ class Gait:
         peak_torque: per step and actuator, |u| N m (steps, nu).
         friction: the ground's Coulomb coefficient.
         torque_limits: per actuator, the largest |u| allowed (inf: unlimited).
+        actuators: their names.
         fell: why the walk ended early, or None.
+        fixed_point: the gait's section state, where an analysis found it.
     """
 
     label: str
@@ -50,7 +52,6 @@ class Gait:
     actuators: tuple[str, ...] = ()
     fell: str | None = None
     fixed_point: np.ndarray | None = None
-    eigenvalues: np.ndarray | None = field(default=None)
 
 
 def _torque_limits(sim: Simulation) -> tuple[tuple[str, ...], np.ndarray]:
@@ -152,7 +153,7 @@ def eigenvalue_plot(eigenvalues: np.ndarray, path: Path, title: str) -> Path:
     ax.axvline(0, color="0.85", lw=0.8)
     ax.set_xlabel("Re")
     ax.set_ylabel("Im")
-    ax.set_title(f"{title}\nmax |eigenvalue| = {np.abs(eigenvalues).max():.4f}", fontsize=9)
+    ax.set_title(f"{title}: max |eigenvalue| = {np.abs(eigenvalues).max():.4f}", fontsize=9)
     return _save(fig, path)
 
 
