@@ -301,12 +301,16 @@ def _gait(args, spec: str, steps: int | None, engine: str = "mujoco"):
 
     overrides, recorded = list(args.set), None
     if spec.endswith(".json"):
+        if overrides:
+            raise InputError(f"--set: {spec} is a run file, walked again with its own overrides; --set applies to "
+                             "scenarios")
         try:
-            recorded = json.loads(Path(spec).read_text())
-            name, overrides, steps = recorded["scenario"], recorded["overrides"], recorded["steps_requested"]
+            run_file = json.loads(Path(spec).read_text())
+            name, overrides, steps = run_file["scenario"], run_file["overrides"], run_file["steps_requested"]
+            recorded = [s["pre_impact"] for s in run_file["steps"]]
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise InputError(f"{spec}: expected the JSON of `bipedsim run --json` (with 'scenario', 'overrides', "
-                             f"'steps_requested'): {exc}") from exc
+                             f"'steps_requested', 'steps'): {exc!r}") from exc
         if engine != "mujoco":
             raise InputError(f"{spec}: a run file is a MuJoCo run; --engine {engine} applies to scenarios")
     else:
@@ -319,8 +323,7 @@ def _gait(args, spec: str, steps: int | None, engine: str = "mujoco"):
     with _bar(args, steps or scenario.steps, "step", f"walking {scenario.name}") as bar:
         report = runner.run(scenario, steps, record_every=_record_every(scenario), progress=_steps_progress(bar))
     if recorded is not None:
-        again = [s["pre_impact"] for s in report.summary()["steps"]]
-        if again != [s["pre_impact"] for s in recorded["steps"]]:
+        if [s["pre_impact"] for s in report.summary()["steps"]] != recorded:
             raise InputError(f"{spec}: its step records differ from a new run of '{scenario.name}' with its "
                              f"overrides (a different scenario file or bipedsim version?)")
     return report.setup, gait_of_run(report.setup.simulation(), report.result, label)
@@ -497,7 +500,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="a `run --json` file (walked again from its scenario and overrides, checked against "
                              "the file) or a scenario")
     report.add_argument("--out", required=True, metavar="DIR", help="directory for the PNG files")
-    report.add_argument("--steps", type=int, help=steps_help + "; a run file's own otherwise")
+    report.add_argument("--steps", type=int, help=steps_help + "; a run file is walked for its own steps")
     report.add_argument("--engine", choices=("mujoco", "hybrid"), default="mujoco",
                         help="engine whose fixed point and eigenvalues are drawn (default: mujoco, the run's own)")
     scenario_overrides(report)
@@ -513,7 +516,7 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--engine-b", choices=("mujoco", "hybrid"), default="mujoco",
                          help="engine that walks B when it is a scenario (default: mujoco)")
     compare.add_argument("--out", required=True, metavar="FILE.png", help="the overlaid phase portraits")
-    compare.add_argument("--steps", type=int, help=steps_help + "; a run file's own otherwise")
+    compare.add_argument("--steps", type=int, help=steps_help + "; a run file is walked for its own steps")
     compare.add_argument("--tail", type=int, default=10, help="steps drawn and averaged at the end of each walk "
                                                                "(default: 10)")
     scenario_overrides(compare)

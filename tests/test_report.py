@@ -50,3 +50,10 @@ def test_compare_robots_with_different_sections_exits_2(tmp_path, capsys):
     assert main(["compare", "compass-passive-slope", "compass3d-divider", "--steps", "2",
                  "--out", str(tmp_path / "c.png"), "--quiet"]) == 2
     assert "different section coordinates" in capsys.readouterr().err
+
+
+def test_a_run_file_keeps_its_own_overrides(tmp_path, capsys):
+    run = tmp_path / "run.json"
+    assert main(["run", "compass-passive-slope", "--steps", "2", "--json", str(run), "--quiet"]) == 0
+    assert main(["report", str(run), "--set", "scene.slope_deg=2", "--out", str(tmp_path / "r")]) == 2
+    assert "is a run file, walked again with its own overrides" in capsys.readouterr().err
