@@ -619,8 +619,9 @@ class Simulation:
         warnings = self._warnings
         p_W_hip = self.data.site_xpos[self.ids.hip_site]
         if check_warnings and warnings.any():
-            names = [name for name, n in zip(_WARNINGS, warnings) if n]
-            return Fall(f"MuJoCo warning {', '.join(names)} (the simulation became unstable)", t)
+            texts = [f"{name}: {mujoco.mju_warningText(i, int(self.data.warning[i].lastinfo))}"
+                     for i, (name, n) in enumerate(zip(_WARNINGS, warnings)) if n]
+            return Fall(f"MuJoCo warning {'; '.join(texts)}", t)
         hip_height = float(p_W_hip @ self.ground.normal)
         if not hip_height == hip_height:  # NaN
             return Fall("non-finite state", t)
