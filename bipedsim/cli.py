@@ -431,7 +431,8 @@ def cmd_footprint(args) -> int:
     scenario = load_scenario(args.scenario, args.set)
     _writable("--out", args.out)
     _writable("--json", args.json)
-    result = footprint.footprints(runner.setup(scenario), args.steps)
+    with _bar(args, 1 + len(footprint.ENERGY_SCALES), "part", "SHS orbits and MuJoCo walks") as bar:
+        result = footprint.footprints(runner.setup(scenario), args.steps, progress=bar.update)
     footprint.draw(result, Path(args.out), f"{scenario.name}: {scenario.description}")
     _write_json(args.json, result.summary())
     final = [f"{e[-1]:.4f}" for e in result.energies]
@@ -459,12 +460,11 @@ def build_parser() -> argparse.ArgumentParser:
     model.add_argument("--json", metavar="FILE", help="write the description as JSON to FILE")
     model.set_defaults(func=cmd_model)
 
-    def scenario_args(p, json_help: str, with_progress: bool = True):
+    def scenario_args(p, json_help: str):
         p.add_argument("scenario", help="scenario name (scenarios/NAME.toml) or path to a .toml file")
         scenario_overrides(p)
         p.add_argument("--json", metavar="FILE", help=json_help)
-        if with_progress:
-            quiet(p)
+        quiet(p)
 
     def scenario_overrides(p):
         p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -525,7 +525,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     prints = sub.add_parser("footprint", help="hip and COM footprints of an SHS scenario beside its SHS ally "
                                               "(Razavi et al. 2017, Figs. 18-19)")
-    scenario_args(prints, "write the paths (m), energies (J/kg) and means (m) as JSON to FILE", with_progress=False)
+    scenario_args(prints, "write the paths (m), energies (J/kg) and means (m) as JSON to FILE")
     prints.add_argument("--out", required=True, metavar="FILE.png", help="the figure (png, svg or pdf)")
     prints.add_argument("--steps", type=int, default=40, help="steps of each MuJoCo walk (default: 40)")
     prints.set_defaults(func=cmd_footprint)

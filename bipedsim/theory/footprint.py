@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 import pinocchio as pin
@@ -127,19 +127,23 @@ def _walk(built: Setup, frame: _StanceFrame, scale: float, steps: int, record: b
     return energies, hips, coms
 
 
-def footprints(built: Setup, steps: int, tail: int = 10) -> Footprints:
-    """The SHS ally's orbits and the MuJoCo walks of the scenario (controller `shs`, swing `placement`)."""
+def footprints(built: Setup, steps: int, tail: int = 10, progress: Callable[[], None] | None = None) -> Footprints:
+    """The SHS ally's orbits and the MuJoCo walks of the scenario (controller `shs`, swing `placement`);
+    `progress` is called after the orbits and after each walk."""
     if built.scenario.controller != "shs":
         raise InputError(f"{built.scenario.name}: key 'controller.type': footprints compare a walker with its "
                          f"SHS ally; expected 'shs', got '{built.scenario.controller}'")
     if steps <= tail:
         raise InputError(f"--steps {steps}: expected more than the {tail} steps the mean COM is taken over")
     frame = _StanceFrame(built.robot)
+    tick = progress or (lambda: None)
     shs_hip, shs_com = _shs_orbits(built, frame)
+    tick()
     energies, walk_hip, walk_com = [], [], []
     for scale in ENERGY_SCALES:
         e, hips, coms = _walk(built, frame, scale, steps, record=scale == 1.0)
         energies.append(e)
+        tick()
         walk_hip, walk_com = (hips, coms) if hips else (walk_hip, walk_com)
     mean_x = lambda paths: float(np.mean(np.concatenate([p[:, 0] for p in paths])))
     return Footprints(shs_hip, shs_com, walk_hip, walk_com, energies, mean_x(shs_com), mean_x(walk_com[-tail:]), tail)
