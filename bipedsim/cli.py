@@ -293,6 +293,43 @@ def cmd_sweep(args) -> int:
     return 0 if walked else 1
 
 
+def cmd_stress(args) -> int:
+    """One disturbance kind over a range of magnitudes: survived or not, steps to reconverge, the largest
+    survived (bisected)."""
+    import os
+
+    from bipedsim import runner
+
+    scenario = load_scenario(args.scenario, args.set)
+    _writable("--json", args.json)
+    with _bar(args, len(args.values) + args.bisections, "run", f"{args.kind} on {scenario.name}") as bar:
+        result = runner.stress(args.scenario, args.kind, args.values, args.steps, args.set,
+                               args.workers or os.cpu_count() or 1, args.bisections, progress=bar.update)
+    steps = result["steps"]
+    _write_json(args.json, result)
+    print(f"{scenario.name}: {args.kind} (impulse over {result['duration_s']:g} s on the {result['target']}, step "
+          f"{result['push_step']} at phase {result['phase']:g}), {steps} steps each; survived = walked every step and "
+          f"came back within {runner.RECONVERGENCE_TOLERANCE:g} of the undisturbed walk's section states ("
+          + ("a converged gait)" if result["undisturbed_converged"] else "not yet converged itself)"))
+    lines = [("impulse (N s)", "survived  reconverged after  final distance  outcome")]
+    for r in result["rows"] + result["bisection"]:
+        after = "-" if r["reconverged_after_steps"] is None else f"{r['reconverged_after_steps']} steps"
+        distance = "-" if r["final_distance"] is None else f"{r['final_distance']:.2e}"
+        outcome = f"fell at step {r['steps_completed']}: {r['fall_reason']}" if r["fell"] else "walked"
+        lines.append((f"{r['value']:.4g}", f"{str(r['survived']):>8s}  {after:>17s}  {distance:>14s}  {outcome}"))
+    largest = result["largest_survived"]
+    if largest is None:
+        lines.append(("largest survived", "none: every value failed (try smaller ones)"))
+    elif result["first_failed"] is None:
+        lines.append(("largest survived", f"at least {largest:.4g} N s: no value failed (try larger ones)"))
+    else:
+        lines.append(("largest survived", f"{largest:.4g} N s (first failed: {result['first_failed']:.4g} N s)"))
+    if args.json:
+        lines.append(("json", args.json))
+    print(_table(lines))
+    return 0
+
+
 def _gait(args, spec: str, steps: int | None, engine: str = "mujoco"):
     """A Gait from a scenario (walked on `engine`) or from a `run --json` file (walked again from its
     scenario and overrides: a run is a function of them; the step records must match the file's)."""
@@ -540,6 +577,24 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--json", metavar="FILE", help="write the rows (speeds m/s, lengths m, periods s) as JSON to FILE")
     quiet(sweep)
     sweep.set_defaults(func=cmd_sweep)
+
+    stress = sub.add_parser("stress", help="one disturbance kind over a range of magnitudes: survival, steps to "
+                                           "reconverge, the largest survived (bisected)")
+    stress.add_argument("scenario", help="scenario name (scenarios/NAME.toml) or path to a .toml file")
+    stress.add_argument("kind", choices=("push_forward", "push_backward", "push_lateral"),
+                        help="a push along the walking direction, against it, or to the left, at the scenario's "
+                             "disturbances.push step, phase, duration and target")
+    stress.add_argument("--values", type=float, nargs="+", required=True, metavar="N_S",
+                        help="push impulses to try, N s (the force is impulse / disturbances.push.duration_s)")
+    stress.add_argument("--steps", type=int, help="steps of each run (default: the push's step + 50)")
+    stress.add_argument("--bisections", type=int, default=4,
+                        help="bisection steps of the largest survived impulse between the last survived and "
+                             "the first failed value (default: 4)")
+    stress.add_argument("--workers", type=int, help="processes running the walks (default: one per core)")
+    scenario_overrides(stress)
+    stress.add_argument("--json", metavar="FILE", help="write the rows (impulses N s) and the largest survived as JSON")
+    quiet(stress)
+    stress.set_defaults(func=cmd_stress)
 
     table = sub.add_parser("shs-table", help="the symmetric-hybrid-system table of Razavi et al. 2017 (Example 26)")
     table.add_argument("--json", metavar="FILE", help="write the rows as a JSON list to FILE")

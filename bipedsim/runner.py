@@ -17,7 +17,7 @@ from bipedsim.analysis.verdict import Verdict, judge
 from bipedsim.engines.hybrid import ANALYSIS_TOLERANCE, WALKING_TOLERANCE, HybridModel, HybridStep
 from bipedsim.engines.mujoco import RunResult, Simulation, StepRecord, StopRules
 from bipedsim.engines.mujoco.records import Event
-from bipedsim.errors import Fall, FixedPointError
+from bipedsim.errors import Fall, FixedPointError, InputError
 from bipedsim.model.robot import Robot, load_robot
 from bipedsim.model.terrain import Ground
 from bipedsim.scenario import Scenario, load_scenario
@@ -36,11 +36,13 @@ class Setup:
     ground: Ground
     controller: Controller
 
-    def simulation(self) -> Simulation:
+    def simulation(self, disturbed: bool = False) -> Simulation:
+        """The MuJoCo loop; with the scenario's disturbances when `disturbed` (a run, not an analysis)."""
         s = self.scenario
         return Simulation(self.robot, self.ground, self.controller, control_period=s.control_period_s,
                           timestep=s.timestep_s, stop=StopRules(s.min_hip_height_m, s.max_step_duration_s, s.max_torso_tilt_rad),
-                          align_impacts=s.align_impacts, section=s.section or None)
+                          align_impacts=s.align_impacts, section=s.section or None,
+                          push=s.push if disturbed else None)
 
     def hybrid(self, tolerance: float = ANALYSIS_TOLERANCE) -> HybridModel:
         s = self.scenario
@@ -141,7 +143,8 @@ def run(scenario: Scenario, steps: int | None = None, record_every: int = 0,
     built = setup(scenario)
     n = steps or scenario.steps
     q, v, pre_impact = built.initial_state()
-    result = built.simulation().run(q, v, n, pre_impact=pre_impact, record_every=record_every, progress=progress)
+    result = built.simulation(disturbed=True).run(q, v, n, pre_impact=pre_impact, record_every=record_every,
+                                                  progress=progress)
     return RunReport(built, result, judge(result.steps, result.fell, scenario.tolerance, scenario.window), n)
 
 
@@ -271,16 +274,16 @@ SWEEP_KEYS = ("steps_completed", "fell", "fall_reason", "converged", "poincare_r
 """What a sweep keeps of each run's summary."""
 
 
-def _sweep_row(name: str, overrides: list[str], key: str, value: str, steps: int) -> dict:
+def _sweep_row(name: str, overrides: list[str], key: str, value: str, steps: int, keys: tuple[str, ...]) -> dict:
     summary = run(load_scenario(name, overrides + [f"{key}={value}"]), steps).summary()
-    return {"value": value, **{k: summary[k] for k in SWEEP_KEYS}}
+    return {"value": value, **{k: summary[k] for k in keys}}
 
 
 def sweep(name: str, key: str, values: list[str], steps: int, overrides: list[str] | None = None,
-          workers: int = 1, progress: Callable[[], None] | None = None) -> list[dict]:
+          workers: int = 1, progress: Callable[[], None] | None = None, keys: tuple[str, ...] = SWEEP_KEYS) -> list[dict]:
     """Walk scenario `name` (with `overrides`) once per value of the dotted key `key` (values as TOML
-    text, like --set), `steps` steps each, in `workers` processes. One row per value, in order;
-    `progress` is called as each row comes in."""
+    text, like --set), `steps` steps each, in `workers` processes. One row per value, in order, with
+    `keys` of each run's summary; `progress` is called as each row comes in."""
     overrides = list(overrides or [])
     for value in values:  # bad input fails here, before any run
         load_scenario(name, overrides + [f"{key}={value}"])
@@ -288,16 +291,99 @@ def sweep(name: str, key: str, values: list[str], steps: int, overrides: list[st
     rows = []
     if workers <= 1:
         for value in values:
-            rows.append(_sweep_row(name, overrides, key, value, steps))
+            rows.append(_sweep_row(name, overrides, key, value, steps, keys))
             tick()
         return rows
     from concurrent.futures import ProcessPoolExecutor
 
     with ProcessPoolExecutor(workers) as pool:
-        for row in pool.map(_sweep_row, *zip(*[(name, overrides, key, value, steps) for value in values])):
+        for row in pool.map(_sweep_row, *zip(*[(name, overrides, key, value, steps, keys) for value in values])):
             rows.append(row)
             tick()
     return rows
+
+
+STRESS_KINDS = {"push_forward": 0.0, "push_lateral": 90.0, "push_backward": 180.0}
+"""Disturbance kinds of `stress`: pushes, by their direction (degrees from the walking direction)."""
+RECONVERGENCE_TOLERANCE = 1e-3
+"""A disturbed walk has reconverged when its pre-impact states stay this close (max norm, neutral
+coordinates left out) to the undisturbed walk's at the same steps: on a converged gait, to its fixed
+point; on a walk still settling, to where it would have been."""
+
+
+def _survival(row: dict, reference: np.ndarray, robot: Robot, push_step: int, steps: int) -> dict:
+    """Did a disturbed run survive (walk all its steps and end within RECONVERGENCE_TOLERANCE of the
+    undisturbed walk's pre-impact states `reference`, steps x n), and how many steps after the push
+    did it take to stay there?"""
+    names = robot.section_names
+    kept = [i for i in range(len(names)) if i not in robot.neutral_section_index]
+    states = np.array([[s["pre_impact"][n] for n in names] for s in row["steps"]]).reshape(-1, len(names))
+    distance = np.abs(states[:, kept] - reference[:len(states), kept]).max(axis=1)
+    far = np.flatnonzero(distance >= RECONVERGENCE_TOLERANCE)
+    survived = not row["fell"] and row["steps_completed"] == steps and (not len(far) or far[-1] < len(states) - 1)
+    return {"value": float(row["value"]), "survived": bool(survived), "fell": row["fell"],
+            "fall_reason": row["fall_reason"], "steps_completed": row["steps_completed"],
+            "reconverged_after_steps": int(max(0, (far[-1] + 1 if len(far) else 0) - push_step)) if survived else None,
+            "final_distance": float(distance[-1]) if len(distance) else None}
+
+
+STEPS_AFTER_PUSH = 50
+"""Steps a stress run walks after its push, unless told otherwise."""
+
+
+def stress(name: str, kind: str, values: list[float], steps: int | None = None, overrides: list[str] | None = None,
+           workers: int = 1, bisections: int = 4, progress: Callable[[], None] | None = None) -> dict:
+    """Survival of scenario `name` under one disturbance kind (STRESS_KINDS) of each magnitude in
+    `values` (pushes: impulse in N s), `steps` steps each (default: the push's step +
+    STEPS_AFTER_PUSH), the disturbance as the scenario's `disturbances` section sets it otherwise (its
+    step, phase, duration, target). The values run in `workers` processes (the sweep machinery); then
+    the largest survived magnitude is bisected `bisections` times between the last survived and the
+    first failed value.
+
+    Raises:
+        InputError: an unknown kind, a magnitude that is not positive, a push too late to judge, or a
+            scenario whose undisturbed walk does not converge (no gait to come back to).
+    """
+    if kind not in STRESS_KINDS:
+        raise InputError(f"stress kind '{kind}': expected one of {', '.join(STRESS_KINDS)}")
+    if not values or min(values) <= 0:
+        raise InputError(f"--values {' '.join(map(str, values))}: expected positive impulses, N s")
+    key = "disturbances.push.impulse_Ns"
+    overrides = list(overrides or []) + [f"disturbances.push.direction_deg={STRESS_KINDS[kind]}"]
+    scenario = load_scenario(name, overrides + [f"{key}={float(min(values))!r}"])
+    push = scenario.push
+    steps = steps or push.step + STEPS_AFTER_PUSH
+    if push.step + 5 > steps:
+        raise InputError(f"{scenario.source}: key 'disturbances.push.step': expected a step at least 5 before the "
+                         f"last of the {steps} walked; got {push.step}")
+    robot = load_robot(scenario.robot)
+    undisturbed = run(load_scenario(name, overrides + [f"{key}=0.0"]), steps)
+    if undisturbed.result.fell:
+        raise InputError(f"{name}: the undisturbed walk falls at step {len(undisturbed.result.steps)} of {steps}: "
+                         f"{undisturbed.result.fall_reason}")
+    reference = np.array([r.pre_impact for r in undisturbed.result.steps])
+    keys = ("steps_completed", "fell", "fall_reason", "steps")
+
+    def judged(magnitudes: list[float]) -> list[dict]:
+        rows = sweep(name, key, [repr(float(v)) for v in magnitudes], steps, overrides, workers, progress, keys)
+        return [_survival(r, reference, robot, push.step, steps) for r in rows]
+
+    rows = judged(sorted(values))
+    survived = [r["value"] for r in rows if r["survived"]]
+    failed = [r["value"] for r in rows if not r["survived"]]
+    low = max((v for v in survived if not failed or v < min(failed)), default=0.0)
+    high = min(failed, default=None)
+    bisected = []
+    if high is not None:
+        for _ in range(bisections):
+            middle = (low + high) / 2
+            bisected += judged([middle])
+            low, high = (middle, high) if bisected[-1]["survived"] else (low, middle)
+    return {"scenario": name, "kind": kind, "steps": steps, "undisturbed_converged": undisturbed.verdict.converged,
+            "push_step": push.step, "phase": push.phase,
+            "duration_s": push.duration_s, "target": push.target, "rows": rows, "bisection": bisected,
+            "largest_survived": low if any(r["survived"] for r in rows + bisected) else None,
+            "first_failed": high}
 
 
 def hybrid_walk(scenario: Scenario, steps: int | None = None) -> tuple[Setup, HybridModel, list[HybridStep], str | None]:

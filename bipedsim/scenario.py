@@ -24,6 +24,7 @@ import numpy as np
 
 from bipedsim import SCENARIOS_DIR
 from bipedsim.dynamics import Dynamics
+from bipedsim.engines.mujoco.disturbances import TARGETS, Push
 from bipedsim.engines.mujoco.scene import control_substeps
 from bipedsim.errors import InputError, ModelError
 from bipedsim.model.robot import Robot, available_robots, load_robot
@@ -80,6 +81,23 @@ SCHEMA = {
         "jacobian_step_mujoco": Field(float, default=1e-5, positive=True,
                                       doc="central-difference step of the MuJoCo map's Jacobian"),
     },
+    "disturbances": {
+        "push": {
+            "impulse_Ns": Field(float, default=0.0, minimum=0.0,
+                                doc="impulse of a horizontal push, N s (0: no push); or give force_N"),
+            "force_N": Field(float, default=0.0, minimum=0.0,
+                             doc="force of a horizontal push held for duration_s, N (0: from impulse_Ns)"),
+            "duration_s": Field(float, default=0.05, positive=True, doc="how long the push acts, s"),
+            "step": Field(int, default=100, minimum=1, doc="the step the push acts in (from 1)"),
+            "phase": Field(float, default=0.5, minimum=0.0, maximum=1.0,
+                           doc="when it starts: the fraction of the step before's period after the step's "
+                               "footstrike (0.5: mid-stance)"),
+            "direction_deg": Field(float, default=0.0, minimum=-360.0, maximum=360.0,
+                                   doc="its direction in the horizontal plane, degrees from the walking direction "
+                                       "+x toward +y (0 forward, 90 left, 180 backward)"),
+            "target": Field(str, default="hip", choices=TARGETS, doc="the body pushed: the hip's or the torso's"),
+        },
+    },
     "checks": {
         "hybrid_agreement": Field(float, default=0.02, positive=True,
                                   doc="largest relative difference between MuJoCo's converged pre-impact state "
@@ -124,6 +142,7 @@ class Scenario:
     jacobian_step: Mapping[str, float]
     hybrid_agreement: float
     eigenvalue_agreement: float
+    push: Push | None = None
 
 
 def scenario_path(name: str) -> Path:
@@ -146,11 +165,17 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     key, sep, value = text.partition("=")
     if not sep or not key.strip():
         raise InputError(f"--set {text!r}: expected KEY=VALUE, e.g. scene.slope_deg=4.0")
+    path = key.strip().split(".")
+    if not all(part.strip() for part in path):
+        raise InputError(f"--set {text!r}: key '{key.strip()}': expected dotted names, e.g. scene.slope_deg, "
+                         "without an empty one")
     try:
-        parsed = tomllib.loads(f"value = {value}")["value"]
-    except tomllib.TOMLDecodeError:
-        parsed = value
-    return key.strip().split("."), parsed
+        document = tomllib.loads(f"value = {value}")
+    except ValueError:  # not TOML (TOMLDecodeError), or an integer too long for Python to read
+        document = {}
+    # One TOML value, else the text itself: a value that goes on after a line break is not one value.
+    parsed = document["value"] if list(document) == ["value"] else value
+    return path, parsed
 
 
 def apply_overrides(raw: dict, overrides: list[str]) -> dict:
@@ -159,10 +184,11 @@ def apply_overrides(raw: dict, overrides: list[str]) -> dict:
     for text in overrides:
         path, value = parse_override(text)
         table = raw
-        for part in path[:-1]:
+        for i, part in enumerate(path[:-1]):
             table = table.setdefault(part, {})
             if not isinstance(table, dict):
-                raise InputError(f"--set {text!r}: key '{part}' is not a table")
+                raise InputError(f"--set {text!r}: key '{'.'.join(path[:i + 1])}' is not a table, so it has no "
+                                 f"key '{path[i + 1]}'")
         table[path[-1]] = value
     return raw
 
@@ -176,8 +202,14 @@ def load_scenario(name: str, overrides: list[str] | None = None) -> Scenario:
     """
     path = scenario_path(name)
     try:
-        raw = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
+        text = path.read_bytes().decode("utf-8")
+    except OSError as exc:
+        raise InputError(f"{path}: cannot be read: {exc.strerror or exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML: not UTF-8 text (byte {exc.start})") from exc
+    try:
+        raw = tomllib.loads(text)
+    except ValueError as exc:  # TOMLDecodeError, or an integer too long for Python to read
         raise InputError(f"{path}: not valid TOML: {exc}") from exc
     source = str(path)
     if overrides:
@@ -190,6 +222,10 @@ def load_scenario(name: str, overrides: list[str] | None = None) -> Scenario:
     controller_class = CONTROLLERS[values["controller"]["type"]]
     params = validate(values["controller"]["params"], controller_class.parameters, source, "controller.params.",
                       context=values)
+    try:  # what a schema cannot check: the joints the parameters name, the robot's actuation
+        controller_class(robot, params)
+    except InputError as exc:
+        raise InputError(f"{source}: {exc}") from exc
     coordinates = values["initial_state"]["coordinates"]
     expected = robot.section_names
     for key in coordinates:
@@ -232,6 +268,7 @@ def load_scenario(name: str, overrides: list[str] | None = None) -> Scenario:
                        "mujoco": values["analysis"]["jacobian_step_mujoco"]},
         hybrid_agreement=values["checks"]["hybrid_agreement"],
         eigenvalue_agreement=values["checks"]["eigenvalue_agreement"],
+        push=_push(values["disturbances"]["push"], robot, source),
     )
 
 
@@ -247,6 +284,19 @@ def _frame(values: dict, robot: Robot, source: str) -> str:
             raise InputError(f"{source}: key 'initial_state.frame': robot '{robot.name}' cannot start this state "
                              f"relative to a {values['scene']['slope_deg']:g} degree ground: {exc}") from exc
     return frame
+
+
+def _push(values: dict, robot: Robot, source: str) -> Push | None:
+    """The scenario's push, or None when it has neither an impulse nor a force."""
+    if values["impulse_Ns"] and values["force_N"]:
+        raise InputError(f"{source}: key 'disturbances.push.force_N': give impulse_Ns or force_N, not both")
+    if values["target"] == "torso" and not robot.description["torso_site"]:
+        raise InputError(f"{source}: key 'disturbances.push.target': robot '{robot.name}' has no torso site; "
+                         "expected 'hip'")
+    force = values["force_N"] or values["impulse_Ns"] / values["duration_s"]
+    if not force:
+        return None
+    return Push(values["step"], values["phase"], force, values["duration_s"], values["direction_deg"], values["target"])
 
 
 def _section(name: str, robot, source: str) -> str:

@@ -63,7 +63,12 @@ _KIND_NAMES = {
 
 
 def _finite_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if not isinstance(value, (int, float)) or isinstance(value, bool):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an integer beyond the range of a float (TOML integers have no bound in tomllib)
+        return False
 
 
 def _pair_of_names(value: Any) -> bool:
@@ -79,6 +84,12 @@ _LIST_ITEMS = {
 }
 
 
+def _shown(value: Any) -> str:
+    """repr(value), cut short: a message quotes what it got, not a 4000-digit integer."""
+    text = repr(value)
+    return text if len(text) <= 80 else f"{text[:60]}... ({len(text)} characters)"
+
+
 def _fail(source: str, key: str, message: str) -> InputError:
     return InputError(f"{source}: key '{key}': {message}")
 
@@ -87,15 +98,15 @@ def _check_value(value: Any, field: Field, source: str, key: str) -> Any:
     expected = _KIND_NAMES[field.kind]
     if field.kind is float:
         if not _finite_number(value):
-            raise _fail(source, key, f"expected {expected}, got {value!r}")
+            raise _fail(source, key, f"expected {expected}, got {_shown(value)}")
         value = float(value)
     elif field.kind is int:
         if not isinstance(value, int) or isinstance(value, bool):
-            raise _fail(source, key, f"expected {expected}, got {value!r}")
+            raise _fail(source, key, f"expected {expected}, got {_shown(value)}")
     elif field.kind is list:
         item_ok, item_name = _LIST_ITEMS[field.item]
         if not isinstance(value, list) or not all(item_ok(x) for x in value):
-            raise _fail(source, key, f"expected a list of {item_name}, got {value!r}")
+            raise _fail(source, key, f"expected a list of {item_name}, got {_shown(value)}")
         if field.item is float:
             value = [float(x) for x in value]
         elif field.item is list:
@@ -104,32 +115,32 @@ def _check_value(value: Any, field: Field, source: str, key: str) -> Any:
             value = list(value)
     elif field.kind is dict:
         if not isinstance(value, dict):
-            raise _fail(source, key, f"expected a table, got {value!r}")
+            raise _fail(source, key, f"expected a table, got {_shown(value)}")
         if field.item is object:  # a free-form table, validated by whoever owns it
             return dict(value)
         if field.item is str:  # a table of names
             for name, x in value.items():
                 if not isinstance(x, str):
-                    raise _fail(source, f"{key}.{name}", f"expected a name, got {x!r}")
+                    raise _fail(source, f"{key}.{name}", f"expected a name, got {_shown(x)}")
             return dict(value)
         for name, x in value.items():
             if not _finite_number(x):
-                raise _fail(source, f"{key}.{name}", f"expected a finite number, got {x!r}")
+                raise _fail(source, f"{key}.{name}", f"expected a finite number, got {_shown(x)}")
         value = {name: float(x) for name, x in value.items()}
     elif not isinstance(value, field.kind):
-        raise _fail(source, key, f"expected {expected}, got {value!r}")
+        raise _fail(source, key, f"expected {expected}, got {_shown(value)}")
 
     if field.kind in (float, int):
         if field.positive and value <= 0:
-            raise _fail(source, key, f"expected a positive number, got {value!r}")
+            raise _fail(source, key, f"expected a positive number, got {_shown(value)}")
         if field.minimum is not None and value < field.minimum:
-            raise _fail(source, key, f"expected a number >= {field.minimum}, got {value!r}")
+            raise _fail(source, key, f"expected a number >= {field.minimum}, got {_shown(value)}")
         if field.maximum is not None and value > field.maximum:
-            raise _fail(source, key, f"expected a number <= {field.maximum}, got {value!r}")
+            raise _fail(source, key, f"expected a number <= {field.maximum}, got {_shown(value)}")
     if field.choices is not None:
         choices = field.choices() if callable(field.choices) else field.choices
         if value not in choices:
-            raise _fail(source, key, f"expected one of {', '.join(choices)}; got {value!r}")
+            raise _fail(source, key, f"expected one of {', '.join(choices)}; got {_shown(value)}")
     return value
 
 
@@ -144,7 +155,7 @@ def validate(raw: Mapping[str, Any], schema: Schema, source: str, prefix: str = 
             key it came from too).
     """
     if not isinstance(raw, Mapping):
-        raise _fail(source, prefix.rstrip(".") or "<top>", f"expected a table, got {raw!r}")
+        raise _fail(source, prefix.rstrip(".") or "<top>", f"expected a table, got {_shown(raw)}")
     unknown = sorted(set(raw) - set(schema))
     if unknown:
         valid = f"valid keys here: {', '.join(schema)}" if schema else "this table takes no keys"

@@ -60,10 +60,10 @@ class DampedJoints:
         self.kp, self.kd = params["kp"], params["kd"]
         actuators, self._q, self._v = [], [], []
         for name in params["damped_joints"]:
-            iq, iv = robot.joint_index(name, "controller.params.damped_joints")
+            iq, iv = robot.parameter_joint(name, "controller.params.damped_joints")
             columns = np.flatnonzero(np.abs(robot.B[iv]) > 0)
             if len(columns) != 1 or np.count_nonzero(robot.B[:, columns[0]]) != 1:
-                raise InputError(f"controller.params.damped_joints: joint '{name}' needs a motor of its own")
+                raise InputError(f"key 'controller.params.damped_joints': joint '{name}' needs a motor of its own")
             actuators.append(int(columns[0]))
             self._q.append(iq)
             self._v.append(iv)

@@ -43,22 +43,22 @@ class HZDController(Controller):
         super().__init__(robot, params)
         p = self.params
         if len(p["bezier"]) != len(p["outputs"]) or len({len(row) for row in p["bezier"]}) != 1 or len(p["bezier"][0]) < 2:
-            raise InputError("controller.params.bezier: expected one list of at least 2 coefficients per output, "
-                             f"all of one length ({len(p['outputs'])} outputs)")
+            raise InputError("key 'controller.params.bezier': expected one list of at least 2 coefficients per "
+                             f"output, all of one length ({len(p['outputs'])} outputs)")
         if robot.nu != len(p["outputs"]):
-            raise InputError(f"controller.params.outputs: robot '{robot.name}' has {robot.nu} actuators, "
+            raise InputError(f"key 'controller.params.outputs': robot '{robot.name}' has {robot.nu} actuators, "
                              f"so it takes {robot.nu} outputs; got {len(p['outputs'])}")
         if p["theta_plus"] == p["theta_minus"]:
-            raise InputError("controller.params.theta_minus: must differ from theta_plus")
+            raise InputError("key 'controller.params.theta_minus': must differ from theta_plus")
         self.dynamics = Dynamics(robot)
-        indices = [robot.joint_index(name, "controller.params.outputs") for name in p["outputs"]]
+        indices = [robot.parameter_joint(name, "controller.params.outputs") for name in p["outputs"]]
         self.output_q_index = np.array([iq for iq, _ in indices])
         """q indices of the controlled joints."""
         self._H0_v = np.zeros((len(indices), robot.nv))
         self._H0_v[np.arange(len(indices)), [iv for _, iv in indices]] = 1.0
         self._c_q, self._c_v = np.zeros(robot.nq), np.zeros(robot.nv)
         for joint, coefficient in p["phase"].items():
-            iq, iv = robot.joint_index(joint, f"controller.params.phase.{joint}")
+            iq, iv = robot.parameter_joint(joint, f"controller.params.phase.{joint}")
             self._c_q[iq], self._c_v[iv] = coefficient, coefficient
         self.bezier = Bezier(np.array(p["bezier"]))
         self._span = p["theta_minus"] - p["theta_plus"]

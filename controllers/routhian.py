@@ -76,8 +76,9 @@ class RouthianController(Controller):
         self.dynamics = Dynamics(robot, self.R_WG)
         swing = robot.legs["right"]
         if not len(swing.ankle_q):
-            raise InputError(f"controller 'routhian': robot '{robot.name}' names no ankle_joints for its feet "
-                             "(robot.toml, legs.<leg>.ankle_joints): the swing foot must be kept level")
+            raise InputError(f"key 'controller.type': controller 'routhian': robot '{robot.name}' names no "
+                             "ankle_joints for its feet (robot.toml, legs.<leg>.ankle_joints): the swing foot must "
+                             "be kept level")
         # The swing ankle held, for the minimal coordinates; the swing foot's tilt, for its levelling.
         self._swing_ankle_locks = tuple(JointLock(f"swing ankle {i}", int(i)) for i in swing.ankle_v)
         self.swing_tilt = (FrameContact(label="swing foot tilt", kind="flat", frame_id=swing.frame_id,
@@ -87,10 +88,10 @@ class RouthianController(Controller):
         self._shaped = pin.Model(robot.model)  # gravity rotated into the walker's sagittal frame, per call
         self._shaped_data, self._data = self._shaped.createData(), robot.model.createData()
         self.independent = robot.section_velocity_index
-        roll_q, roll_v = robot.joint_index(self.params["roll_joint"], "controller.params.roll_joint")
+        roll_q, roll_v = robot.parameter_joint(self.params["roll_joint"], "controller.params.roll_joint")
         if roll_v not in self.independent:
-            raise InputError(f"controller.params.roll_joint: '{self.params['roll_joint']}' is not a section joint "
-                             f"of robot '{robot.name}' (section: {', '.join(robot.section_names)})")
+            raise InputError(f"key 'controller.params.roll_joint': '{self.params['roll_joint']}' is not a section "
+                             f"joint of robot '{robot.name}' (section: {', '.join(robot.section_names)})")
         self._roll_q = roll_q
         self.roll = int(np.flatnonzero(self.independent == roll_v)[0])  # phi's place in zeta
         self.shape = np.setdiff1d(np.arange(len(self.independent)), [self.roll])  # theta's places
@@ -101,9 +102,9 @@ class RouthianController(Controller):
         _, A = self.dynamics.acceleration_map(q0, np.zeros(robot.nv), robot.B, robot.first_domain.constraints)
         drive = self._task_rows(q0, A)
         if drive.shape[0] != drive.shape[1] or np.linalg.matrix_rank(drive) < drive.shape[0]:
-            raise InputError(f"controller 'routhian': robot '{robot.name}' is not fully actuated in single support "
-                             f"({robot.nu} actuators for {len(self.independent)} minimal coordinates and the "
-                             "swing foot's two tilts)")
+            raise InputError(f"key 'controller.type': controller 'routhian': robot '{robot.name}' is not fully "
+                             f"actuated in single support ({robot.nu} actuators for {len(self.independent)} minimal "
+                             "coordinates and the swing foot's two tilts)")
 
     # ------------------------------------------------------------------ the reduced robot
     def reduced_inertia(self, q: np.ndarray, constraints: tuple[Constraint, ...] | None = None

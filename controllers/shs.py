@@ -31,7 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from bipedsim.dynamics import Dynamics
-from bipedsim.errors import SimulationError
+from bipedsim.errors import InputError, ModelError, SimulationError
 from bipedsim.model.constraints import FrameContact
 from bipedsim.schema import Field
 from controllers.base import ControlInput, Controller
@@ -61,11 +61,14 @@ class SHSController(Controller):
         self.dynamics = Dynamics(robot)
         self.reset()
         user = "controller 'shs'"
-        self.heading = robot.role("heading", user)
-        self.torso_roll, self.torso_pitch = robot.role("torso_roll", user), robot.role("torso_pitch", user)
-        self.hip_roll = {leg: robot.role("hip_roll", user, leg) for leg in ("left", "right")}
-        self.hip_pitch = {leg: robot.role("hip_pitch", user, leg) for leg in ("left", "right")}
-        self.knee = {leg: robot.role("knee", user, leg) for leg in ("left", "right")}
+        try:  # a robot without these roles cannot take this controller: the scenario's controller.type is at fault
+            self.heading = robot.role("heading", user)
+            self.torso_roll, self.torso_pitch = robot.role("torso_roll", user), robot.role("torso_pitch", user)
+            self.hip_roll = {leg: robot.role("hip_roll", user, leg) for leg in ("left", "right")}
+            self.hip_pitch = {leg: robot.role("hip_pitch", user, leg) for leg in ("left", "right")}
+            self.knee = {leg: robot.role("knee", user, leg) for leg in ("left", "right")}
+        except ModelError as exc:
+            raise InputError(f"key 'controller.type': {exc}") from exc
         frame = lambda label, frame_id: FrameContact(label=label, kind="point", frame_id=frame_id, rows=(0, 1),
                                                      local_axes=False)
         self._swing_foot = frame("swing foot", robot.legs["right"].frame_id)

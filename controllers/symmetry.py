@@ -73,9 +73,9 @@ class SymmetryController(Controller):
         J = self.dynamics.constraint_jacobian(pin.neutral(robot.model), robot.first_domain.constraints)
         A = np.hstack([robot.B[:, self._shaping], J.T])
         if A.shape[0] != A.shape[1] or np.linalg.matrix_rank(A) < A.shape[0]:
-            raise InputError(f"controller 'symmetry': robot '{robot.name}' is not fully actuated in single "
-                             f"support ({len(self._shaping)} shaping actuators and {J.shape[0]} held velocity "
-                             f"components for {robot.nv} degrees of freedom)")
+            raise InputError(f"key 'controller.type': controller 'symmetry': robot '{robot.name}' is not fully "
+                             f"actuated in single support ({len(self._shaping)} shaping actuators and {J.shape[0]} "
+                             f"held velocity components for {robot.nv} degrees of freedom)")
 
     def shaping_force(self, q: np.ndarray) -> np.ndarray:
         """G(q) - G_gamma(q): generalized gravity minus that of the rotated gravity, N or N m."""

@@ -1,6 +1,7 @@
 """Scenario validation: every bad input is named by file, key and expectation."""
 
 import re
+from pathlib import Path
 
 import pytest
 
@@ -41,7 +42,7 @@ def test_valid_file_and_defaults(tmp_path):
 
 @pytest.mark.parametrize("old, new, message", [
     ("steps = 10", "steps = 10\nstep = 3", "key 'step': unknown key; valid keys here: description, robot, "
-     "steps, scene, controller, initial_state, sim, stop, analysis, checks, convergence"),
+     "steps, scene, controller, initial_state, sim, stop, analysis, disturbances, checks, convergence"),
     ("steps = 10", "steps = 'ten'", "key 'steps': expected an integer, got 'ten'"),
     ("steps = 10", "steps = -1", "key 'steps': expected a positive number, got -1"),
     ("slope_deg = 3.0", "slope_deg = nan", "key 'scene.slope_deg': expected a finite number, got nan"),
@@ -166,3 +167,127 @@ def scenario_file(tmp_path, name: str, old: str, new: str) -> str:
     text = scenario_path(name).read_text()
     assert old in text
     return write(tmp_path, text.replace(old, new))
+
+
+# Regressions found by tests/test_fuzz.py: each raised another exception than InputError, was accepted,
+# or had a message that did not name the scenario and the key.
+
+def test_an_integer_beyond_any_float_is_not_a_finite_number(tmp_path):
+    """tomllib reads integers of any size: 10**400 where a number goes was an OverflowError. A message
+    quotes a long value cut short."""
+    path = write(tmp_path, VALID.replace("slope_deg = 3.0", "slope_deg = 1" + "0" * 400))
+    with pytest.raises(InputError) as error:
+        load_scenario(path)
+    assert str(error.value) == (f"{path}: key 'scene.slope_deg': expected a finite number, got 1{'0' * 59}... "
+                                "(401 characters)")
+
+
+def test_an_integer_too_long_to_read_is_not_toml(tmp_path):
+    """Python reads integers of up to 4300 digits: a longer one was a ValueError out of tomllib, in a file
+    and in a --set value (which is then read as a string)."""
+    path = write(tmp_path, VALID.replace("steps = 10", "steps = 1" + "0" * 4400))
+    with pytest.raises(InputError, match=re.escape(f"{path}: not valid TOML: ")):
+        load_scenario(path)
+    path = write(tmp_path, VALID)
+    with pytest.raises(InputError, match=re.escape(f": key 'steps': expected an integer, got '1{'0' * 58}...")):
+        load_scenario(path, ["steps=1" + "0" * 4400])
+
+
+def test_a_file_that_is_not_utf8_is_named(tmp_path):
+    """A Latin-1 file was a UnicodeDecodeError."""
+    path = tmp_path / "scenario.toml"
+    path.write_bytes(VALID.replace('"test"', '"t\xe9st"').encode("latin-1"))
+    with pytest.raises(InputError) as error:
+        load_scenario(str(path))
+    assert str(error.value) == f"{path}: not valid TOML: not UTF-8 text (byte {VALID.index('test') + 1})"
+
+
+def test_a_file_that_cannot_be_read_is_named(tmp_path, monkeypatch):
+    path = write(tmp_path, VALID)
+
+    def denied(self):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(Path, "read_bytes", denied)
+    with pytest.raises(InputError, match=re.escape(f"{path}: cannot be read: Permission denied")):
+        load_scenario(path)
+
+
+def test_a_timestep_too_short_for_any_ratio_is_named(tmp_path):
+    """0.001 s / 5e-324 s is no float: rounding it was an OverflowError."""
+    path = write(tmp_path, VALID.replace("[scene]", "[sim]\ntimestep_s = 5e-324\n[scene]"))
+    with pytest.raises(InputError, match=re.escape(f"{path}: key 'sim.control_period_s': expected a whole multiple "
+                                                   "of the MuJoCo timestep 4.94066e-324 s, got 0.001 s")):
+        load_scenario(path)
+
+
+COMPASS3D_JOINTS = ("hip_x, hip_y, hip_z, hip_yaw, hip_roll, theta_left, ankle_pitch_left, ankle_roll_left, "
+                    "theta_right, ankle_pitch_right, ankle_roll_right")
+
+
+@pytest.mark.parametrize("name, old, new, message", [
+    ("compass3d-routhian-flat", 'roll_joint = "hip_roll"', 'roll_joint = "hip_pitch"',
+     f"key 'controller.params.roll_joint': robot 'compass3d' has no hinge or slide joint 'hip_pitch'; its joints: "
+     f"{COMPASS3D_JOINTS}"),
+    ("compass3d-routhian-flat", 'roll_joint = "hip_roll"', 'roll_joint = "hip_yaw"',
+     "key 'controller.params.roll_joint': 'hip_yaw' is not a section joint of robot 'compass3d' (section: roll, "
+     "theta_stance, theta_swing, droll, dtheta_stance, dtheta_swing)"),
+    ("compass-symmetry-flat", '["ankle_right"]', '["ankle"]',
+     "key 'controller.params.damped_joints': robot 'compass_ankle' has no hinge or slide joint 'ankle'; its joints: "
+     "hip_x, hip_z, theta_left, ankle_left, theta_right, ankle_right"),
+    ("compass-symmetry-flat", '["ankle_right"]', '["hip_x"]',
+     "key 'controller.params.damped_joints': joint 'hip_x' needs a motor of its own"),
+])
+def test_joints_that_controller_parameters_name_are_checked_on_load(tmp_path, name, old, new, message):
+    """They were checked only when a run built the controller, and the message named the robot's
+    robot.toml instead of the scenario."""
+    path = scenario_file(tmp_path, name, old, new)
+    with pytest.raises(InputError) as error:
+        load_scenario(path)
+    assert str(error.value) == f"{path}: {message}"
+
+
+@pytest.mark.parametrize("kind, params, message", [
+    ("symmetry", "{gait_slope_deg = 3.0}", "controller 'symmetry': robot 'compass' is not fully actuated in single "
+                                           "support (1 shaping actuators and 2 held velocity components for 4 degrees "
+                                           "of freedom)"),
+    ("routhian", '{gait_slope_deg = 3.0, roll_joint = "hip_roll", alpha = 20.0, epsilon = 5.0}',
+     "controller 'routhian': robot 'compass' names no ankle_joints for its feet"),
+    ("shs", "{x0 = 0.15, y0 = 0.21}", "models/compass/robot.toml: controller 'shs' needs the role 'heading'; "
+                                      "declare it in [roles]"),
+])
+def test_a_controller_the_robot_cannot_take_is_named_on_load(kind, params, message):
+    """Accepted on load, then refused by the controller with no scenario or key named."""
+    overrides = [f"controller.type='{kind}'", f"controller.params={params}"]
+    with pytest.raises(InputError) as error:
+        load_scenario("compass-passive-slope", overrides)
+    prefix = f"{scenario_path('compass-passive-slope')} with --set {' '.join(overrides)}: key 'controller.type': "
+    assert str(error.value).startswith(prefix) and message in str(error.value), str(error.value)
+
+
+@pytest.mark.parametrize("text", ["scene..slope_deg=1", ".steps=1", "steps.=1", "scene. .friction=1"])
+def test_an_override_key_with_an_empty_part_is_named(tmp_path, text):
+    """'.steps=1' was an unknown key '' at the top."""
+    key = text.partition("=")[0]
+    with pytest.raises(InputError) as error:
+        load_scenario(write(tmp_path, VALID), [text])
+    assert str(error.value) == (f"--set {text!r}: key '{key}': expected dotted names, e.g. scene.slope_deg, without "
+                                "an empty one")
+
+
+def test_an_override_value_ends_at_its_line(tmp_path):
+    """'1\\nsteps = 3' was read as 1, the rest dropped: a VALUE is one TOML value, else a string."""
+    path = write(tmp_path, VALID)
+    with pytest.raises(InputError) as error:
+        load_scenario(path, ["scene.slope_deg=1\nsteps = 3"])
+    assert str(error.value).endswith("key 'scene.slope_deg': expected a finite number, got '1\\nsteps = 3'")
+    assert load_scenario(path, ["scene.slope_deg=1.5  # degrees"]).slope_deg == 1.5
+
+
+def test_an_override_through_a_value_names_the_dotted_key(tmp_path):
+    """The message named 'theta_stance' alone."""
+    text = "initial_state.coordinates.theta_stance.x=1"
+    with pytest.raises(InputError) as error:
+        load_scenario(write(tmp_path, VALID), [text])
+    assert str(error.value) == (f"--set {text!r}: key 'initial_state.coordinates.theta_stance' is not a table, so "
+                                "it has no key 'x'")

@@ -254,6 +254,21 @@ class Robot:
             raise ModelError(f"{self._source}: key '{key}': joint '{name}' is not a hinge or slide joint")
         return int(self._q_of_qpos[self.mj_model.jnt_qposadr[jid]]), int(self._v_of_qvel[self.mj_model.jnt_dofadr[jid]])
 
+    @cached_property
+    def joint_names(self) -> tuple[str, ...]:
+        """The hinge and slide joints of the MuJoCo model, by name: the joints `joint_index` takes."""
+        m = self.mj_model
+        return tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(m.njnt)
+                     if m.jnt_type[j] in (_HINGE, _SLIDE))
+
+    def parameter_joint(self, name: str, key: str) -> tuple[int, int]:
+        """`joint_index` of a joint that a controller parameter `key` names (not robot.toml): an
+        InputError naming the key, the robot and its joints, to which a scenario adds its file."""
+        if name not in self.joint_names:
+            raise InputError(f"key '{key}': robot '{self.name}' has no hinge or slide joint '{name}'; its joints: "
+                             f"{', '.join(self.joint_names)}")
+        return self.joint_index(name, key)
+
     def coordinate(self, name: str, key: str = "coordinate") -> Coordinate:
         """A hinge or slide joint by name, or a floating-base coordinate (`base.roll`, `base.pitch`,
         `base.yaw`, `base.height`: bipedsim.model.coordinates)."""

@@ -58,6 +58,7 @@ from bipedsim.engines.mujoco.records import (
     JOINT,
     LIFT_OFF,
     ONSET,
+    PUSH,
     Event,
     RunResult,
     StepAccumulator,
@@ -65,8 +66,9 @@ from bipedsim.engines.mujoco.records import (
     StopRules,
     Trajectory,
 )
+from bipedsim.engines.mujoco.disturbances import Push
 from bipedsim.engines.mujoco.scene import compile_scene, control_substeps
-from bipedsim.errors import Fall
+from bipedsim.errors import Fall, ModelError
 from bipedsim.model.domains import LEGS, Domain, other_leg
 from bipedsim.model.robot import Robot
 from bipedsim.model.sources import FLOOR_GEOM
@@ -108,11 +110,12 @@ class Simulation:
         align_impacts: shorten the MuJoCo step in which a foot lands (see module doc).
         section: the domain whose guard is the Poincaré section of `return_map` (default: the
             relabeling one, the footstrike).
+        push: a push the walk gets (`disturbances.Push`), or None.
     """
 
     def __init__(self, robot: Robot, ground: Ground, controller: Controller, control_period: float,
                  timestep: float | None = None, stop: StopRules = StopRules(), align_impacts: bool = True,
-                 section: str | None = None):
+                 section: str | None = None, push: Push | None = None):
         self.robot, self.ground, self.controller, self.stop = robot, ground, controller, stop
         self.align_impacts = align_impacts
         self.model = compile_scene(robot, ground, timestep)
@@ -122,6 +125,13 @@ class Simulation:
         self.dynamics = Dynamics(robot)
         self.section = robot.domains[section] if section else robot.relabeling_domain
         self.ids = robot.mujoco_indices(self.model)
+        self.push = push
+        if push is not None:
+            site = self.ids.torso_site if push.target == "torso" else self.ids.hip_site
+            if site is None:
+                raise ModelError(f"{robot.source.path}: a push on the torso needs a torso site; robot "
+                                 f"'{robot.name}' has none (push the hip)")
+            self._push_body = int(self.model.site_bodyid[site])
         self._points = self.ids.contact_points
         self._leg_points = {leg: self.ids.of_leg(leg) for leg in LEGS}
         self._found_adr = self.ids.sensor_adr
@@ -317,6 +327,9 @@ class Simulation:
         found_before = sensordata[found_adr] > 0
         previous = None  # (t, qpos, qvel, qacc, q) of the last control tick of this step
         joint_armed = False
+        push = self.push
+        push_from = push_until = math.inf  # the push's window, once its step has begun
+        d.xfrc_applied[:] = 0.0  # a run that ended during a push leaves it applied
         while True:
             mujoco.mj_step1(m, d)
             t = d.time
@@ -326,6 +339,14 @@ class Simulation:
             q, v = self.pin_state(qpos, qvel, stance)
             u = controller.torques(ControlInput(t, q, v, stance, len(records), t - step.start_time, domain))
             ctrl[:] = mirror_u(u) if stance == "right" else u
+            if push_from <= t < push_until:  # held over the control period, like the torques
+                if not d.xfrc_applied[self._push_body].any():
+                    events.append(Event(PUSH, f"{push.target} {push.impulse_Ns:g} N s at {push.direction_deg:g} deg",
+                                        t, len(records), robot.section_coordinates(q, v)))
+                d.xfrc_applied[self._push_body, :3] = push.force
+            elif push_from < t:
+                d.xfrc_applied[self._push_body, :3] = 0.0
+                push_from = push_until = math.inf
             # The swing contact points' heights above the floor at t (kinematics of mj_step1).
             heights = self._heights(d, swing_points) if role in ("swing", "armed") else None
             # Landing soon: armed, low (above the floor itself: the stance foot sinks into the soft
@@ -362,6 +383,8 @@ class Simulation:
                         progress(len(records))
                     if len(records) >= n_steps:
                         return records, events, self._fall(t, step.start_time, check_warnings=True)
+                    if push is not None and len(records) == push.step:
+                        push_from, push_until = push.window(record.time, record.period)
                 initial_strike, near_ground = False, False
                 stance, role, last_swing_height = swing, "lifting", math.inf
                 step = StepAccumulator(record.time, hip_W, len(robot.section_names), landing_speed * SETTLED)

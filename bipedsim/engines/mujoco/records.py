@@ -7,8 +7,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-ONSET, LIFT_OFF, JOINT = "onset", "lift_off", "joint"
-"""Event kinds: a contact point's contact begins or ends, a joint reaches a domain guard's value."""
+ONSET, LIFT_OFF, JOINT, PUSH = "onset", "lift_off", "joint", "push"
+"""Event kinds: a contact point's contact begins or ends, a joint reaches a domain guard's value, a
+push (`disturbances.Push`) begins."""
 
 
 @dataclass(frozen=True)

@@ -42,7 +42,7 @@ def compile_scene(robot: Robot, ground: Ground, timestep: float | None = None) -
 def control_substeps(control_period: float, timestep: float, key: str = "sim.control_period_s") -> int:
     """MuJoCo steps per control tick: the control period must be a whole multiple of the timestep."""
     ratio = control_period / timestep
-    if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+    if not math.isfinite(ratio) or abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
         raise InputError(f"key '{key}': expected a whole multiple of the MuJoCo timestep {timestep:g} s, "
                          f"got {control_period:g} s")
     return int(round(ratio))
