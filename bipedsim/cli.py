@@ -46,12 +46,17 @@ def _fmt(x, unit: str = "", digits: int = 4) -> str:
 
 
 def _writable(option: str, path: str | None) -> None:
-    """Fail before a long run if an output file cannot be written."""
+    """Fail before a long run if an output file cannot be written (a file this creates to find out is
+    removed again: a run that fails writes nothing rather than an empty file)."""
     if not path:
         return
+    file = Path(path)
     try:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        Path(path).touch()
+        file.parent.mkdir(parents=True, exist_ok=True)
+        existed = file.exists()
+        file.touch()
+        if not existed:
+            file.unlink()
     except OSError as exc:
         raise InputError(f"{option} {path}: cannot write there: {exc.strerror}") from exc
 

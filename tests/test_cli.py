@@ -146,3 +146,9 @@ def test_every_option_says_its_unit_or_kind():
             if action.type in (int, float) or (action.dest == "set"):
                 assert any(word in (action.help or "") for word in ("steps", "unit", "processes", "degrees", "s)")), \
                     f"bipedsim {name} {action.option_strings}: help without a unit: {action.help!r}"
+
+
+def test_a_run_that_fails_on_bad_input_leaves_no_empty_output(tmp_path):
+    out = tmp_path / "stress.json"
+    assert main(["stress", "compass3d-divider", "push_lateral", "--values", "-1", "--json", str(out)]) == 2
+    assert not out.exists()
