@@ -18,7 +18,7 @@ Entity layout:
   series/energy/{kinetic,potential,total}                     J
   series/domain                    the active domain (state changes)
   step/<quantity>                  per step: length, width, period, speed, log10 of the section state's
-                                   distance to the fixed point, min normal force, friction margin,
+                                   distance to the last step's, min normal force, friction margin,
                                    swing-foot clearance
   events/{footstrike,contact,fall} text entries
   analysis/eigenvalues             (analyze --record) the Poincare eigenvalues and the unit circle
@@ -52,7 +52,7 @@ SERIES_GROUPS = {"joint_angle": "joint angles", "joint_rate": "joint rates", "to
                  "output": "virtual constraints y", "output_rate": "virtual constraints dy/dt",
                  "normal_force": "normal force", "friction_use": "friction use", "energy": "energy"}
 STEP_PANELS = {"length_m": "step length (m)", "width_m": "step width (m)", "period_s": "period (s)",
-               "speed_mps": "speed (m/s)", "log10_distance": "log10 distance to the fixed point",
+               "speed_mps": "speed (m/s)", "log10_distance": "log10 distance to the last step's state",
                "min_normal_force_N": "min normal force (N)", "friction_margin": "friction margin (mu - |f_t|/f_n)",
                "swing_clearance_m": "swing-foot clearance (m)"}
 
@@ -186,13 +186,12 @@ def _log_samples(rec: rr.RecordingStream, sim: Simulation, samples: dict, kin: K
         rec.log(f"world/contact/{label}", rr.Arrows3D.from_fields(colors=[[220, 40, 40]], radii=[0.006]), static=True)
 
 
-def _log_steps(rec: rr.RecordingStream, sim: Simulation, result: RunResult, samples: dict, kin: Kinematics,
-               fixed_point: np.ndarray | None) -> None:
+def _log_steps(rec: rr.RecordingStream, sim: Simulation, result: RunResult, samples: dict, kin: Kinematics) -> None:
     """The per-step panel, the swing foot's path, the footprints and the event log."""
     steps = result.steps
     if not steps:
         return
-    reference = fixed_point if fixed_point is not None else steps[-1].pre_impact
+    reference = steps[-1].pre_impact
     distance = [float(np.max(np.abs(r.pre_impact - reference))) for r in steps]
     values = {
         "length_m": [r.step_length for r in steps], "width_m": [r.step_width for r in steps],
@@ -258,16 +257,15 @@ def _blueprint(with_outputs: bool, with_steps: bool, with_eigenvalues: bool = Fa
     return rrb.Blueprint(rrb.Horizontal(*columns), collapse_panels=True)
 
 
-def write_recording(path: Path, sim: Simulation, result: RunResult, recording_id: str,
-                    fixed_point: np.ndarray | None = None) -> None:
+def write_recording(path: Path, sim: Simulation, result: RunResult, recording_id: str) -> None:
     """Write a MuJoCo run (recorded: `run(..., record_every=n)`) to a .rrd file. The per-step distance
-    is to `fixed_point` (section coordinates), or to the last step's pre-impact state when None."""
+    is to the last step's pre-impact state (the run's estimate of its fixed point)."""
     samples = result.trajectory.arrays()
     kin = kinematics(sim.model, sim.ids.site, samples["qpos"], samples["qvel"])
     rec = _open(path, recording_id)
     if len(samples["time"]):
         _log_samples(rec, sim, samples, kin)
-    _log_steps(rec, sim, result, samples, kin, fixed_point)
+    _log_steps(rec, sim, result, samples, kin)
     _log_events(rec, sim, result)
     _close(rec, _blueprint(samples["output"].size > 0, bool(result.steps)))
 

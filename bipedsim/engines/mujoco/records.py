@@ -102,7 +102,7 @@ class Trajectory:
     """States sampled during a run, for recordings and figures: per sample the time, qpos, qvel, ctrl,
     each contact point's force from the floor (world axes), the active domain, the physical stance
     leg and the controller's virtual-constraint outputs (y, dy/dt; empty when it has none). Poses,
-    centre of mass and energies follow from qpos and qvel (`bipedsim.io.states`)."""
+    centre of mass and energies follow from qpos and qvel (`bipedsim.io.samples`)."""
 
     def __init__(self, force_adr: list[int]):
         self._force_index = np.array([[adr + 1, adr + 2, adr + 3] for adr in force_adr])  # per point: f_x, f_y, f_z
