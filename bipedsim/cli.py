@@ -361,7 +361,7 @@ def _gait(args, spec: str, steps: int | None, engine: str = "mujoco"):
     label = f"{scenario.name} ({engine})" if not recorded else f"{Path(spec).name} ({scenario.name})"
     if engine == "hybrid":
         built, model, walked, fell = runner.hybrid_walk(scenario, steps)
-        return built, gait_of_walk(model, built.simulation(), walked, label, fell)
+        return built, gait_of_walk(model, walked, label, fell)
     with _bar(args, steps or scenario.steps, "step", f"walking {scenario.name}") as bar:
         report = runner.run(scenario, steps, record_every=_record_every(scenario), progress=_steps_progress(bar))
     if recorded is not None:

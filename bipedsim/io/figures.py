@@ -18,6 +18,7 @@ from bipedsim.engines.hybrid import HybridModel, HybridStep
 from bipedsim.engines.mujoco.loop import Simulation
 from bipedsim.engines.mujoco.records import RunResult
 from bipedsim.io.samples import hybrid_step_samples
+from bipedsim.model.robot import Robot
 
 
 @dataclass
@@ -54,8 +55,8 @@ class Gait:
     fixed_point: np.ndarray | None = None
 
 
-def _torque_limits(sim: Simulation) -> tuple[tuple[str, ...], np.ndarray]:
-    limits = sim.robot.actuator_limits()
+def _torque_limits(robot: Robot) -> tuple[tuple[str, ...], np.ndarray]:
+    limits = robot.actuator_limits()
     return tuple(limits), np.array([max(abs(r[0]), abs(r[1])) if r else math.inf for r in limits.values()])
 
 
@@ -70,7 +71,7 @@ def gait_of_run(sim: Simulation, result: RunResult, label: str) -> Gait:
     # the new one; samples after the last footstrike belong to an unfinished step).
     step_of = np.searchsorted([r.time for r in result.steps], samples["time"])
     inside = [(step_of == i) & (samples["stance"] == r.stance) for i, r in enumerate(result.steps)]
-    actuators, limits = _torque_limits(sim)
+    actuators, limits = _torque_limits(robot)
     peaks = np.array([np.abs(samples["ctrl"][rows]).max(axis=0, initial=0.0) for rows in inside])
     return Gait(label, robot.section_names, [sections[rows] for rows in inside],
                 np.array([r.pre_impact for r in result.steps]), np.array([r.period for r in result.steps]),
@@ -79,12 +80,12 @@ def gait_of_run(sim: Simulation, result: RunResult, label: str) -> Gait:
                 result.fall_reason if result.fell else None)
 
 
-def gait_of_walk(model: HybridModel, sim: Simulation, steps: list[HybridStep], label: str,
+def gait_of_walk(model: HybridModel, steps: list[HybridStep], label: str,
                  fell: str | None = None) -> Gait:
     """A hybrid-model walk as a Gait (paths and torques at the integrator's accepted points)."""
     robot = model.robot
     samples = [hybrid_step_samples(model, s, k) for k, s in enumerate(steps)]
-    actuators, limits = _torque_limits(sim)
+    actuators, limits = _torque_limits(robot)
     return Gait(label, robot.section_names, [np.array([robot.section_coordinates(q, v) for q, v in zip(x["q"], x["v"])])
                                              for x in samples],
                 np.array([robot.section_coordinates(s.q_minus, s.v_minus) for s in steps]),
