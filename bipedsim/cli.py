@@ -3,7 +3,8 @@ periodic gait, draw report figures, compare two gaits, draw an SHS walker's foot
 scenario key, tabulate the symmetric hybrid systems of Razavi et al. 2017.
 
 Exit status: 0 when the requested steps were walked (or the analysis succeeded), 1 when the walker
-fell (or Newton's method failed), 2 for bad input.
+fell (or Newton's method failed), 2 for bad input; a `run` ended by SIGINT or SIGTERM, 128 + the
+signal's number (130, 143).
 """
 
 from __future__ import annotations
@@ -11,12 +12,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
 from bipedsim.errors import BipedsimError, FixedPointError, InputError
+from bipedsim.runner import STRESS_KINDS
 from bipedsim.scenario import available_scenarios, load_scenario
 
 
@@ -144,6 +148,21 @@ def _record_every(scenario) -> int:
     return ticks_per_frame(scenario.control_period_s)
 
 
+@contextmanager
+def _interruptible():
+    """While a run walks and writes its files, SIGINT (Ctrl-C) and SIGTERM do not kill it: the walk ends at
+    its next check as a fall, 'interrupted (SIGINT)', and the files are written whole. Yields the
+    signals received, in order; the old handlers are back afterwards."""
+    received: list[signal.Signals] = []
+    previous = {s: signal.signal(s, lambda signum, frame: received.append(signal.Signals(signum)))
+                for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield received
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
 def cmd_run(args) -> int:
     from bipedsim import runner
 
@@ -152,15 +171,17 @@ def cmd_run(args) -> int:
     _writable("--record", args.record)
     steps = args.steps or scenario.steps
     print(f"{scenario.name}: {scenario.description}")
-    with _bar(args, steps, "step", "walking") as bar:
-        report = runner.run(scenario, steps, record_every=_record_every(scenario) if args.record else 0,
-                            progress=_steps_progress(bar))
-    summary = {"overrides": list(args.set), **report.summary()}
-    _write_json(args.json, summary)
-    if args.record:
-        from bipedsim.io.recording import write_recording
+    with _interruptible() as received:
+        with _bar(args, steps, "step", "walking") as bar:
+            report = runner.run(scenario, steps, record_every=_record_every(scenario) if args.record else 0,
+                                progress=_steps_progress(bar),
+                                interrupted=lambda: received[0].name if received else None)
+        summary = {"overrides": list(args.set), **report.summary()}
+        _write_json(args.json, summary)
+        if args.record:
+            from bipedsim.io.recording import write_recording
 
-        write_recording(Path(args.record), report.setup.simulation(), report.result, scenario.name)
+            write_recording(Path(args.record), report.setup.simulation(), report.result, scenario.name)
 
     rows = [
         ("outcome", _outcome(summary)),
@@ -175,12 +196,16 @@ def cmd_run(args) -> int:
                        f"scuffs" + (" (scuffing exemption: contact off until armed)" if summary["scuffing_exemption"] else "")),
         ("simulated / wall time", f"{_fmt(summary['sim_time_s'], 's')} / {_fmt(summary['wall_time_s'], 's', 3)}"),
     ]
+    for kind, values in summary["disturbances"].items():
+        rows.append((kind, ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in values.items())))
     if summary["last_pre_impact"]:
         rows.append(("last pre-impact state", ", ".join(f"{k} = {v:.5f}" for k, v in summary["last_pre_impact"].items())))
     for label, path in (("json", args.json), ("recording", args.record)):
         if path:
             rows.append((label, path))
     print(_table(rows))
+    if received:
+        return 128 + received[0]
     return 1 if summary["fell"] else 0
 
 
@@ -309,14 +334,18 @@ def cmd_stress(args) -> int:
     _writable("--json", args.json)
     with _bar(args, len(args.values) + args.bisections, "run", f"{args.kind} on {scenario.name}") as bar:
         result = runner.stress(args.scenario, args.kind, args.values, args.steps, args.set,
-                               args.workers or os.cpu_count() or 1, args.bisections, progress=bar.update)
-    steps = result["steps"]
+                               args.workers or os.cpu_count() or 1, args.bisections, args.at_step, progress=bar.update)
     _write_json(args.json, result)
-    print(f"{scenario.name}: {args.kind} (impulse over {result['duration_s']:g} s on the {result['target']}, step "
-          f"{result['push_step']} at phase {result['phase']:g}), {steps} steps each; survived = walked every step and "
-          f"came back within {runner.RECONVERGENCE_TOLERANCE:g} of the undisturbed walk's section states ("
-          + ("a converged gait)" if result["undisturbed_converged"] else "not yet converged itself)"))
-    lines = [("impulse (N s)", "survived  reconverged after  final distance  outcome")]
+    unit = f" {result['unit']}" if result["unit"] else ""
+    when = "from the start" if result["at_step"] is None else \
+        f"at step {result['at_step']} ({result['at_distance_m']:.3f} m along the ground)"
+    judged = "converged to a gait of its own" if result["at_step"] is None else \
+        ("came back to the undisturbed walk's section states (" +
+         ("a converged gait)" if result["undisturbed_converged"] else "not yet converged itself)"))
+    print(f"{scenario.name}: {args.kind}: {result['what']}, {when}; {result['steps']} steps each; survived = walked "
+          f"every step and {judged}, within {runner.RECONVERGENCE_TOLERANCE:g} over the last "
+          f"{runner.RECONVERGED_STEPS} steps")
+    lines = [(f"{args.kind} ({result['unit'] or 'fraction'})", "survived  reconverged after  final distance  outcome")]
     for r in result["rows"] + result["bisection"]:
         after = "-" if r["reconverged_after_steps"] is None else f"{r['reconverged_after_steps']} steps"
         distance = "-" if r["final_distance"] is None else f"{r['final_distance']:.2e}"
@@ -326,9 +355,9 @@ def cmd_stress(args) -> int:
     if largest is None:
         lines.append(("largest survived", "none: every value failed (try smaller ones)"))
     elif result["first_failed"] is None:
-        lines.append(("largest survived", f"at least {largest:.4g} N s: no value failed (try larger ones)"))
+        lines.append(("largest survived", f"at least {largest:.4g}{unit}: no value failed (try larger ones)"))
     else:
-        lines.append(("largest survived", f"{largest:.4g} N s (first failed: {result['first_failed']:.4g} N s)"))
+        lines.append(("largest survived", f"{largest:.4g}{unit} (first failed: {result['first_failed']:.4g}{unit})"))
     if args.json:
         lines.append(("json", args.json))
     print(_table(lines))
@@ -586,12 +615,14 @@ def build_parser() -> argparse.ArgumentParser:
     stress = sub.add_parser("stress", help="one disturbance kind over a range of magnitudes: survival, steps to "
                                            "reconverge, the largest survived (bisected)")
     stress.add_argument("scenario", help="scenario name (scenarios/NAME.toml) or path to a .toml file")
-    stress.add_argument("kind", choices=("push_forward", "push_backward", "push_lateral"),
-                        help="a push along the walking direction, against it, or to the left, at the scenario's "
-                             "disturbances.push step, phase, duration and target")
-    stress.add_argument("--values", type=float, nargs="+", required=True, metavar="N_S",
-                        help="push impulses to try, N s (the force is impulse / disturbances.push.duration_s)")
-    stress.add_argument("--steps", type=int, help="steps of each run (default: the push's step + 50)")
+    stress.add_argument("kind", choices=tuple(STRESS_KINDS), metavar="KIND",
+                        help="; ".join(f"{k}: {v.doc} ({v.unit or 'fraction'})" for k, v in STRESS_KINDS.items()))
+    stress.add_argument("--values", type=float, nargs="+", required=True, metavar="X",
+                        help="magnitudes to try, in the kind's unit (pushes: impulses, the force is impulse / "
+                             "disturbances.push.duration_s)")
+    stress.add_argument("--at-step", type=int, default=100,
+                        help="the step (counted in steps from 1) a disturbance that is not from the start acts in (default: 100)")
+    stress.add_argument("--steps", type=int, help="steps of each run (default: --at-step + 50)")
     stress.add_argument("--bisections", type=int, default=4,
                         help="bisection steps of the largest survived impulse between the last survived and "
                              "the first failed value (default: 4)")
@@ -611,6 +642,9 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if getattr(args, "steps", None) is not None and args.steps < 1:
         print("bipedsim: error: --steps: expected a positive number of steps", file=sys.stderr)
+        return 2
+    if getattr(args, "at_step", None) is not None and args.at_step < 1:
+        print("bipedsim: error: --at-step: expected a positive step", file=sys.stderr)
         return 2
     if getattr(args, "tail", None) is not None and args.tail < 2:
         print("bipedsim: error: --tail: expected at least 2 steps", file=sys.stderr)

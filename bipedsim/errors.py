@@ -17,6 +17,11 @@ class SimulationError(BipedsimError):
     """A simulation could not continue (non-finite state, solver failure)."""
 
 
+class ControllerError(SimulationError):
+    """A controller's numerics failed (a singular matrix, a Newton solve that did not converge): the
+    engines end the walk as a fall that quotes it (`controllers.base.NUMERICAL_FAILURES`)."""
+
+
 class FixedPointError(BipedsimError):
     """Newton's method did not find a fixed point of a return map."""
 

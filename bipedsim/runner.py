@@ -6,8 +6,10 @@ sweeps can farm runs out to worker processes.
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -16,6 +18,7 @@ from bipedsim.analysis.poincare import FixedPoint, find_fixed_point
 from bipedsim.analysis.verdict import Verdict, judge
 from bipedsim.engines.hybrid import ANALYSIS_TOLERANCE, WALKING_TOLERANCE, HybridModel, HybridStep
 from bipedsim.engines.mujoco import RunResult, Simulation, StepRecord, StopRules
+from bipedsim.engines.mujoco.disturbances import Disturbances
 from bipedsim.engines.mujoco.records import Event
 from bipedsim.errors import Fall, FixedPointError, InputError
 from bipedsim.model.robot import Robot, load_robot
@@ -39,10 +42,11 @@ class Setup:
     def simulation(self, disturbed: bool = False) -> Simulation:
         """The MuJoCo loop; with the scenario's disturbances when `disturbed` (a run, not an analysis)."""
         s = self.scenario
-        return Simulation(self.robot, self.ground, self.controller, control_period=s.control_period_s,
+        ground = replace(self.ground, terrain=s.terrain) if disturbed else self.ground
+        return Simulation(self.robot, ground, self.controller, control_period=s.control_period_s,
                           timestep=s.timestep_s, stop=StopRules(s.min_hip_height_m, s.max_step_duration_s, s.max_torso_tilt_rad),
                           align_impacts=s.align_impacts, section=s.section or None,
-                          push=s.push if disturbed else None)
+                          disturbances=s.disturbances if disturbed else Disturbances())
 
     def hybrid(self, tolerance: float = ANALYSIS_TOLERANCE) -> HybridModel:
         s = self.scenario
@@ -87,10 +91,12 @@ class RunReport:
             "robot": s.robot,
             "controller": s.controller,
             "slope_deg": s.slope_deg,
+            "disturbances": {k: v for k, v in dataclasses.asdict(s.disturbances).items() if v is not None},
             "steps_requested": self.steps_requested,
             "steps_completed": len(steps),
             "fell": self.result.fell,
             "fall_reason": self.result.fall_reason,
+            "fall_time_s": self.result.fall_time,
             "converged": self.verdict.converged,
             "period": self.verdict.period,
             "poincare_residual": _finite_or_none(self.verdict.residual),
@@ -138,13 +144,14 @@ def _step_dict(r: StepRecord, events: list[Event], names: tuple[str, ...]) -> di
 
 
 def run(scenario: Scenario, steps: int | None = None, record_every: int = 0,
-        progress: Callable[[int], None] | None = None) -> RunReport:
-    """Walk the scenario in MuJoCo for `steps` (default: the scenario's) and judge the result."""
+        progress: Callable[[int], None] | None = None, interrupted: Callable[[], str | None] | None = None) -> RunReport:
+    """Walk the scenario in MuJoCo for `steps` (default: the scenario's) and judge the result; `interrupted`
+    as `Simulation.run`'s."""
     built = setup(scenario)
     n = steps or scenario.steps
     q, v, pre_impact = built.initial_state()
     result = built.simulation(disturbed=True).run(q, v, n, pre_impact=pre_impact, record_every=record_every,
-                                                  progress=progress)
+                                                  progress=progress, interrupted=interrupted)
     return RunReport(built, result, judge(result.steps, result.fell, scenario.tolerance, scenario.window), n)
 
 
@@ -274,9 +281,24 @@ SWEEP_KEYS = ("steps_completed", "fell", "fall_reason", "converged", "poincare_r
 """What a sweep keeps of each run's summary."""
 
 
-def _sweep_row(name: str, overrides: list[str], key: str, value: str, steps: int, keys: tuple[str, ...]) -> dict:
-    summary = run(load_scenario(name, overrides + [f"{key}={value}"]), steps).summary()
-    return {"value": value, **{k: summary[k] for k in keys}}
+def _summary_row(name: str, overrides: list[str], steps: int, keys: tuple[str, ...]) -> dict:
+    summary = run(load_scenario(name, overrides), steps).summary()
+    return {k: summary[k] for k in keys}
+
+
+def _runs(name: str, override_sets: list[list[str]], steps: int, workers: int, progress: Callable[[], None] | None,
+          keys: tuple[str, ...]) -> list[dict]:
+    """`keys` of the summaries of scenario `name` walked `steps` steps with each set of overrides, in
+    order, in `workers` processes; `progress` is called as each comes in."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    tick = progress or (lambda: None)
+    n, rows = len(override_sets), []
+    with ProcessPoolExecutor(workers) if workers > 1 else contextlib.nullcontext() as pool:
+        for row in (pool.map if pool else map)(_summary_row, [name] * n, override_sets, [steps] * n, [keys] * n):
+            rows.append(row)
+            tick()
+    return rows
 
 
 def sweep(name: str, key: str, values: list[str], steps: int, overrides: list[str] | None = None,
@@ -284,89 +306,157 @@ def sweep(name: str, key: str, values: list[str], steps: int, overrides: list[st
     """Walk scenario `name` (with `overrides`) once per value of the dotted key `key` (values as TOML
     text, like --set), `steps` steps each, in `workers` processes. One row per value, in order, with
     `keys` of each run's summary; `progress` is called as each row comes in."""
-    overrides = list(overrides or [])
-    for value in values:  # bad input fails here, before any run
-        load_scenario(name, overrides + [f"{key}={value}"])
-    tick = progress or (lambda: None)
-    rows = []
-    if workers <= 1:
-        for value in values:
-            rows.append(_sweep_row(name, overrides, key, value, steps, keys))
-            tick()
-        return rows
-    from concurrent.futures import ProcessPoolExecutor
-
-    with ProcessPoolExecutor(workers) as pool:
-        for row in pool.map(_sweep_row, *zip(*[(name, overrides, key, value, steps, keys) for value in values])):
-            rows.append(row)
-            tick()
-    return rows
+    override_sets = [list(overrides or []) + [f"{key}={value}"] for value in values]
+    for extra in override_sets:  # bad input fails here, before any run
+        load_scenario(name, extra)
+    rows = _runs(name, override_sets, steps, workers, progress, keys)
+    return [{"value": value, **row} for value, row in zip(values, rows)]
 
 
-STRESS_KINDS = {"push_forward": 0.0, "push_lateral": 90.0, "push_backward": 180.0}
-"""Disturbance kinds of `stress`: pushes, by their direction (degrees from the walking direction)."""
+@dataclass(frozen=True)
+class Placement:
+    """Where the undisturbed walk is at the step a stress disturbance starts: the step's index, the
+    distance along the ground from the start to the middle of that step's swing, and the length of
+    PATCH_STEPS steps there, m."""
+
+    step: int
+    distance_m: float
+    patch_m: float
+
+
+PATCH_STEPS = 20
+"""Steps of the undisturbed walk a rough patch (stress kind terrain_rms) is as long as."""
+
+
+@dataclass(frozen=True)
+class StressKind:
+    """A disturbance `stress` can scale: what it is, the unit of its magnitude, the `--set` overrides
+    of a magnitude at a placement, and whether it acts from the start (a changed robot: survival is
+    converging to a gait of its own) or at the placement's step (survival is coming back to the
+    undisturbed walk)."""
+
+    doc: str
+    unit: str
+    overrides: Callable[[float, Placement], list[str]]
+    from_start: bool = False
+    largest: float = math.inf
+
+
+def _push(direction_deg: float) -> Callable[[float, Placement], list[str]]:
+    return lambda impulse, at: [f"disturbances.push.impulse_Ns={impulse!r}",
+                                f"disturbances.push.direction_deg={direction_deg!r}", f"disturbances.push.step={at.step}"]
+
+
+def _mass(sign: int) -> Callable[[float, Placement], list[str]]:
+    return lambda fraction, at: [f"disturbances.mismatch.mass_scale={1 + sign * fraction!r}",
+                                 f"disturbances.mismatch.inertia_scale={1 + sign * fraction!r}"]
+
+
+def _step(sign: int) -> Callable[[float, Placement], list[str]]:
+    return lambda height, at: [f"disturbances.terrain.step_height_m={sign * height!r}",
+                               f"disturbances.terrain.step_distance_m={at.distance_m!r}"]
+
+
+STRESS_KINDS = {
+    "push_forward": StressKind("a push along the walking direction at the scenario's disturbances.push phase, "
+                               "duration and target", "N s", _push(0.0)),
+    "push_backward": StressKind("a push against the walking direction", "N s", _push(180.0)),
+    "push_lateral": StressKind("a push to the walker's left", "N s", _push(90.0)),
+    "mass_up": StressKind("the disturbances.mismatch target body heavier (mass and inertia) by this fraction, "
+                          "the controller's model unchanged", "", _mass(+1), from_start=True),
+    "mass_down": StressKind("... lighter by this fraction", "", _mass(-1), from_start=True, largest=1.0),
+    "terrain_rms": StressKind(f"a rough patch of this RMS height, {PATCH_STEPS} steps long, at the scenario's "
+                              "disturbances.terrain correlation length and seed", "m",
+                              lambda rms, at: [f"disturbances.terrain.rms_m={rms!r}",
+                                               f"disturbances.terrain.start_m={at.distance_m!r}",
+                                               f"disturbances.terrain.length_m={at.patch_m!r}"]),
+    "step_down": StressKind("a step down of this height", "m", _step(-1)),
+    "step_up": StressKind("a step up of this height", "m", _step(+1)),
+}
+"""Disturbance kinds of `stress`, by name."""
+
 RECONVERGENCE_TOLERANCE = 1e-3
 """A disturbed walk has reconverged when its pre-impact states stay this close (max norm, neutral
-coordinates left out) to the undisturbed walk's at the same steps: on a converged gait, to its fixed
-point; on a walk still settling, to where it would have been."""
+coordinates left out) to the undisturbed walk's at the same steps (on a converged gait, its fixed
+point; on a walk still settling, where it would have been), or, for a changed robot, to its own last."""
+
+RECONVERGED_STEPS = 5
+"""Final steps of a disturbed walk that must all be reconverged for it to have survived."""
+
+STEPS_AFTER_DISTURBANCE = 50
+"""Steps a stress run walks after its disturbance's step, unless told otherwise."""
 
 
-def _survival(row: dict, reference: np.ndarray, robot: Robot, push_step: int, steps: int) -> dict:
-    """Did a disturbed run survive (walk all its steps and end within RECONVERGENCE_TOLERANCE of the
-    undisturbed walk's pre-impact states `reference`, steps x n), and how many steps after the push
-    did it take to stay there?"""
+def _survival(row: dict, reference: np.ndarray | None, robot: Robot, at_step: int, steps: int) -> dict:
+    """Did a disturbed run survive: walk all its steps, its last RECONVERGED_STEPS pre-impact states
+    within RECONVERGENCE_TOLERANCE of `reference` (steps x n; None: of the run's own last state)?
+    And how many steps after `at_step` did it take to stay there?"""
     names = robot.section_names
     kept = [i for i in range(len(names)) if i not in robot.neutral_section_index]
     states = np.array([[s["pre_impact"][n] for n in names] for s in row["steps"]]).reshape(-1, len(names))
-    distance = np.abs(states[:, kept] - reference[:len(states), kept]).max(axis=1)
+    target = reference[:len(states)] if reference is not None else states[-1:]
+    distance = np.abs(states[:, kept] - target[:, kept]).max(axis=1) if len(states) else np.zeros(0)
     far = np.flatnonzero(distance >= RECONVERGENCE_TOLERANCE)
-    survived = not row["fell"] and row["steps_completed"] == steps and (not len(far) or far[-1] < len(states) - 1)
-    return {"value": float(row["value"]), "survived": bool(survived), "fell": row["fell"],
+    last_far = far[-1] + 1 if len(far) else 0
+    survived = not row["fell"] and row["steps_completed"] == steps and last_far <= len(states) - RECONVERGED_STEPS
+    return {"value": row["value"], "survived": bool(survived), "fell": row["fell"],
             "fall_reason": row["fall_reason"], "steps_completed": row["steps_completed"],
-            "reconverged_after_steps": int(max(0, (far[-1] + 1 if len(far) else 0) - push_step)) if survived else None,
-            "final_distance": float(distance[-1]) if len(distance) else None}
+            "reconverged_after_steps": int(max(0, last_far - at_step)) if survived else None,
+            "final_distance": float(distance[-1]) if len(distance) and reference is not None else None}
 
 
-STEPS_AFTER_PUSH = 50
-"""Steps a stress run walks after its push, unless told otherwise."""
+def _placement(result: RunResult, step: int) -> Placement:
+    """Where the walk of `result` is at `step` (its step records' lengths summed along the ground)."""
+    lengths = np.array([r.step_length for r in result.steps])
+    return Placement(step, float(lengths[:step].sum() + 0.5 * lengths[step]),
+                     float(lengths[step:step + PATCH_STEPS].sum()))
 
 
 def stress(name: str, kind: str, values: list[float], steps: int | None = None, overrides: list[str] | None = None,
-           workers: int = 1, bisections: int = 4, progress: Callable[[], None] | None = None) -> dict:
+           workers: int = 1, bisections: int = 4, at_step: int = 100,
+           progress: Callable[[], None] | None = None) -> dict:
     """Survival of scenario `name` under one disturbance kind (STRESS_KINDS) of each magnitude in
-    `values` (pushes: impulse in N s), `steps` steps each (default: the push's step +
-    STEPS_AFTER_PUSH), the disturbance as the scenario's `disturbances` section sets it otherwise (its
-    step, phase, duration, target). The values run in `workers` processes (the sweep machinery); then
-    the largest survived magnitude is bisected `bisections` times between the last survived and the
-    first failed value.
+    `values`, `steps` steps each (default: the disturbance's step + STEPS_AFTER_DISTURBANCE), the
+    disturbance otherwise as the scenario's `disturbances` section sets it. A disturbance that is not
+    from the start acts at step `at_step`, placed on the ground where the undisturbed walk (the
+    scenario as given) is then. The values run in `workers` processes (the sweep
+    machinery); then the largest survived magnitude is bisected `bisections` times between the last
+    survived and the first failed value.
 
     Raises:
-        InputError: an unknown kind, a magnitude that is not positive, a push too late to judge, or a
-            scenario whose undisturbed walk does not converge (no gait to come back to).
+        InputError: an unknown kind, a magnitude out of the kind's range, a disturbance too late to
+            judge, or a scenario whose undisturbed walk falls (no gait to come back to).
     """
     if kind not in STRESS_KINDS:
         raise InputError(f"stress kind '{kind}': expected one of {', '.join(STRESS_KINDS)}")
-    if not values or min(values) <= 0:
-        raise InputError(f"--values {' '.join(map(str, values))}: expected positive impulses, N s")
-    key = "disturbances.push.impulse_Ns"
-    overrides = list(overrides or []) + [f"disturbances.push.direction_deg={STRESS_KINDS[kind]}"]
-    scenario = load_scenario(name, overrides + [f"{key}={float(min(values))!r}"])
-    push = scenario.push
-    steps = steps or push.step + STEPS_AFTER_PUSH
-    if push.step + 5 > steps:
-        raise InputError(f"{scenario.source}: key 'disturbances.push.step': expected a step at least 5 before the "
-                         f"last of the {steps} walked; got {push.step}")
+    stressed = STRESS_KINDS[kind]
+    if not values or min(values) <= 0 or max(values) >= stressed.largest:
+        bound = f" below {stressed.largest:g}" if math.isfinite(stressed.largest) else ""
+        raise InputError(f"--values {' '.join(map(str, values))}: expected positive magnitudes{bound} "
+                         f"({stressed.unit or 'fractions'})")
+    overrides = list(overrides or [])
+    scenario = load_scenario(name, overrides)
+    steps = steps or at_step + STEPS_AFTER_DISTURBANCE
+    at_step = 0 if stressed.from_start else at_step
+    if at_step + RECONVERGED_STEPS > steps:
+        raise InputError(f"--at-step {at_step}: expected a step at least {RECONVERGED_STEPS} before the last of "
+                         f"the {steps} walked")
     robot = load_robot(scenario.robot)
-    undisturbed = run(load_scenario(name, overrides + [f"{key}=0.0"]), steps)
+    undisturbed = run(scenario, steps)
     if undisturbed.result.fell:
         raise InputError(f"{name}: the undisturbed walk falls at step {len(undisturbed.result.steps)} of {steps}: "
                          f"{undisturbed.result.fall_reason}")
-    reference = np.array([r.pre_impact for r in undisturbed.result.steps])
+    reference = None if stressed.from_start else np.array([r.pre_impact for r in undisturbed.result.steps])
+    placement = _placement(undisturbed.result, at_step)
+    for value in values:  # bad input fails here, before any run
+        load_scenario(name, overrides + stressed.overrides(value, placement))
     keys = ("steps_completed", "fell", "fall_reason", "steps")
 
     def judged(magnitudes: list[float]) -> list[dict]:
-        rows = sweep(name, key, [repr(float(v)) for v in magnitudes], steps, overrides, workers, progress, keys)
-        return [_survival(r, reference, robot, push.step, steps) for r in rows]
+        rows = _runs(name, [overrides + stressed.overrides(v, placement) for v in magnitudes], steps, workers,
+                     progress, keys)
+        return [_survival({"value": v, **r}, reference, robot, at_step, steps)
+                for v, r in zip(magnitudes, rows)]
 
     rows = judged(sorted(values))
     survived = [r["value"] for r in rows if r["survived"]]
@@ -379,9 +469,10 @@ def stress(name: str, kind: str, values: list[float], steps: int | None = None, 
             middle = (low + high) / 2
             bisected += judged([middle])
             low, high = (middle, high) if bisected[-1]["survived"] else (low, middle)
-    return {"scenario": name, "kind": kind, "steps": steps, "undisturbed_converged": undisturbed.verdict.converged,
-            "push_step": push.step, "phase": push.phase,
-            "duration_s": push.duration_s, "target": push.target, "rows": rows, "bisection": bisected,
+    return {"scenario": name, "kind": kind, "what": stressed.doc, "unit": stressed.unit, "steps": steps,
+            "at_step": None if stressed.from_start else at_step, "at_distance_m": placement.distance_m,
+            "undisturbed_converged": undisturbed.verdict.converged, "overrides": overrides,
+            "rows": rows, "bisection": bisected,
             "largest_survived": low if any(r["survived"] for r in rows + bisected) else None,
             "first_failed": high}
 

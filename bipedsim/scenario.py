@@ -24,11 +24,11 @@ import numpy as np
 
 from bipedsim import SCENARIOS_DIR
 from bipedsim.dynamics import Dynamics
-from bipedsim.engines.mujoco.disturbances import TARGETS, Push
+from bipedsim.engines.mujoco.disturbances import TARGETS, Actuation, Disturbances, Mismatch, Push, Sensing
 from bipedsim.engines.mujoco.scene import control_substeps
 from bipedsim.errors import InputError, ModelError
 from bipedsim.model.robot import Robot, available_robots, load_robot
-from bipedsim.model.terrain import GROUND, SECTION_FRAMES, WORLD, Ground
+from bipedsim.model.terrain import GROUND, MAX_GRID_NODES, SECTION_FRAMES, WORLD, Ground, Terrain
 from bipedsim.schema import Field, validate
 from controllers import CONTROLLERS
 
@@ -97,6 +97,53 @@ SCHEMA = {
                                        "+x toward +y (0 forward, 90 left, 180 backward)"),
             "target": Field(str, default="hip", choices=TARGETS, doc="the body pushed: the hip's or the torso's"),
         },
+        "terrain": {
+            "rms_m": Field(float, default=0.0, minimum=0.0, maximum=0.5,
+                           doc="RMS height of the rough patch, m (0: smooth)"),
+            "correlation_m": Field(float, default=0.1, positive=True, maximum=10.0,
+                                   doc="correlation length of its heights, m: their autocorrelation is "
+                                       "rms_m^2 exp(-r^2 / correlation_m^2)"),
+            "seed": Field(int, default=0, minimum=0, maximum=2**63 - 1, doc="seed of its random field"),
+            "start_m": Field(float, default=1.0, minimum=0.0, maximum=1000.0,
+                             doc="where the flat ground ends, m along the walking direction from the initial "
+                                 "stance foot (beyond the initial swing foot): the rough patch begins"),
+            "length_m": Field(float, default=30.0, positive=True, maximum=1000.0,
+                              doc="length of the rough patch, m (2 m wide); flat ground follows it"),
+            "resolution_m": Field(float, default=0.01, minimum=0.001, maximum=1.0,
+                                  doc="grid spacing of the rough patch's heightfield, m"),
+            "step_height_m": Field(float, default=0.0, minimum=-1.0, maximum=1.0,
+                                   doc="height of a step, m: positive up, negative down (0: none)"),
+            "step_distance_m": Field(float, default=2.0, minimum=0.0, maximum=2000.0,
+                                     doc="where the step's edge is, m along the walking direction, from start_m on"),
+        },
+        "mismatch": {
+            "target": Field(str, default="hip", choices=TARGETS,
+                            doc="the simulated body that differs from the controller's model: the hip's or the torso's"),
+            "mass_scale": Field(float, default=1.0, positive=True, maximum=1e3, doc="factor on its mass"),
+            "inertia_scale": Field(float, default=1.0, positive=True, maximum=1e3,
+                                   doc="factor on its principal moments of inertia"),
+            "com_offset_m": Field(list, default=[0.0, 0.0, 0.0], item=float,
+                                  doc="[x, y, z] displacement of its centre of mass in the body's frame, m"),
+        },
+        "actuators": {
+            "lag_s": Field(float, default=0.0, minimum=0.0, maximum=1.0,
+                           doc="time constant of a first-order lag from commanded to applied torque, s (0: none)"),
+            "torque_limit_Nm": Field(float, default=0.0, minimum=0.0,
+                                     doc="largest torque any actuator applies, N m (0: the model's own ranges)"),
+        },
+        "sensors": {
+            "angle_noise_rad": Field(float, default=0.0, minimum=0.0, maximum=1.0,
+                                     doc="standard deviation of the noise on the angles the controller sees, rad"),
+            "rate_noise_radps": Field(float, default=0.0, minimum=0.0, maximum=100.0,
+                                      doc="... on the angular rates, rad/s"),
+            "position_noise_m": Field(float, default=0.0, minimum=0.0, maximum=1.0,
+                                      doc="... on the base position (and slide joints), m"),
+            "velocity_noise_mps": Field(float, default=0.0, minimum=0.0, maximum=100.0,
+                                        doc="... on the base velocity (and slide joints), m/s"),
+            "seed": Field(int, default=0, minimum=0, maximum=2**63 - 1, doc="seed of the noise"),
+            "delay_s": Field(float, default=0.0, minimum=0.0, maximum=1.0,
+                             doc="age of the state the controller sees, s: a whole multiple of sim.control_period_s"),
+        },
     },
     "checks": {
         "hybrid_agreement": Field(float, default=0.02, positive=True,
@@ -142,7 +189,8 @@ class Scenario:
     jacobian_step: Mapping[str, float]
     hybrid_agreement: float
     eigenvalue_agreement: float
-    push: Push | None = None
+    disturbances: Disturbances = Disturbances()
+    terrain: Terrain | None = None
 
 
 def scenario_path(name: str) -> Path:
@@ -268,7 +316,8 @@ def load_scenario(name: str, overrides: list[str] | None = None) -> Scenario:
                        "mujoco": values["analysis"]["jacobian_step_mujoco"]},
         hybrid_agreement=values["checks"]["hybrid_agreement"],
         eigenvalue_agreement=values["checks"]["eigenvalue_agreement"],
-        push=_push(values["disturbances"]["push"], robot, source),
+        disturbances=_disturbances(values["disturbances"], period, robot, source),
+        terrain=_terrain(values["disturbances"]["terrain"], source),
     )
 
 
@@ -286,17 +335,63 @@ def _frame(values: dict, robot: Robot, source: str) -> str:
     return frame
 
 
-def _push(values: dict, robot: Robot, source: str) -> Push | None:
+def _disturbances(values: dict, control_period: float, robot: Robot, source: str) -> Disturbances:
+    """The scenario's [disturbances], each None when it changes nothing."""
+    mismatch, actuators, sensors = values["mismatch"], values["actuators"], values["sensors"]
+    for kind in ("mismatch", "push"):
+        if values[kind]["target"] == "torso" and not robot.description["torso_site"]:
+            raise InputError(f"{source}: key 'disturbances.{kind}.target': robot '{robot.name}' has no torso site; "
+                             "expected 'hip'")
+    if len(mismatch["com_offset_m"]) != 3:
+        raise InputError(f"{source}: key 'disturbances.mismatch.com_offset_m': expected [x, y, z] in m; "
+                         f"got {len(mismatch['com_offset_m'])} numbers")
+    mismatched = mismatch["mass_scale"] != 1 or mismatch["inertia_scale"] != 1 or any(mismatch["com_offset_m"])
+    delay = sensors["delay_s"] / control_period
+    if abs(delay - round(delay)) > 1e-9 * max(delay, 1.0):
+        raise InputError(f"{source}: key 'disturbances.sensors.delay_s': expected a whole multiple of the control "
+                         f"period {control_period:g} s, got {sensors['delay_s']:g} s")
+    noises = [sensors[k] for k in ("angle_noise_rad", "rate_noise_radps", "position_noise_m", "velocity_noise_mps")]
+    return Disturbances(
+        push=_push(values["push"], source),
+        mismatch=Mismatch(mismatch["target"], mismatch["mass_scale"], mismatch["inertia_scale"],
+                          tuple(mismatch["com_offset_m"])) if mismatched else None,
+        actuation=Actuation(actuators["lag_s"], actuators["torque_limit_Nm"])
+        if actuators["lag_s"] or actuators["torque_limit_Nm"] else None,
+        sensing=Sensing(*noises, int(round(delay)), sensors["seed"]) if any(noises) or round(delay) else None,
+    )
+
+
+def _push(values: dict, source: str) -> Push | None:
     """The scenario's push, or None when it has neither an impulse nor a force."""
     if values["impulse_Ns"] and values["force_N"]:
         raise InputError(f"{source}: key 'disturbances.push.force_N': give impulse_Ns or force_N, not both")
-    if values["target"] == "torso" and not robot.description["torso_site"]:
-        raise InputError(f"{source}: key 'disturbances.push.target': robot '{robot.name}' has no torso site; "
-                         "expected 'hip'")
     force = values["force_N"] or values["impulse_Ns"] / values["duration_s"]
     if not force:
         return None
     return Push(values["step"], values["phase"], force, values["duration_s"], values["direction_deg"], values["target"])
+
+
+def _terrain(values: dict, source: str) -> Terrain | None:
+    """The scenario's terrain, or None when it has neither roughness nor a step."""
+    if not values["rms_m"] and not values["step_height_m"]:
+        return None
+    terrain = Terrain(**values)
+    key = f"{source}: key 'disturbances.terrain."
+    if values["rms_m"]:
+        if values["correlation_m"] < 2 * values["resolution_m"]:
+            raise InputError(f"{key}correlation_m': expected at least 2 grid cells (resolution_m = "
+                             f"{values['resolution_m']:g} m); got {values['correlation_m']:g} m")
+        if values["length_m"] < 2 * terrain.taper_m:
+            raise InputError(f"{key}length_m': expected at least the two tapers of 2 correlation_m "
+                             f"({2 * terrain.taper_m:g} m); got {values['length_m']:g} m")
+        if math.prod(terrain.noise_shape) > MAX_GRID_NODES:
+            raise InputError(f"{key}resolution_m': {values['resolution_m']:g} m makes a grid of "
+                             f"{math.prod(terrain.noise_shape)} nodes over length_m = {values['length_m']:g} m "
+                             f"with 3 correlation_m of padding; expected at most {MAX_GRID_NODES}")
+    if values["step_height_m"] and values["step_distance_m"] < values["start_m"]:
+        raise InputError(f"{key}step_distance_m': expected the step's edge past the terrain's flat start, "
+                         f"start_m = {values['start_m']:g} m; got {values['step_distance_m']:g} m")
+    return terrain
 
 
 def _section(name: str, robot, source: str) -> str:

@@ -9,13 +9,14 @@ loop and the idealized hybrid model. Controllers import the model and dynamics l
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, ClassVar, Mapping
 
 import numpy as np
 
-from bipedsim.errors import InputError
+from bipedsim.errors import ControllerError, InputError
 from bipedsim.model.domains import Domain
 from bipedsim.model.robot import Robot
 from bipedsim.schema import Field, Schema, validate
@@ -41,6 +42,20 @@ class ControlInput:
     step: int
     step_time: float
     domain: Domain
+
+
+NUMERICAL_FAILURES = (ControllerError, np.linalg.LinAlgError, FloatingPointError)
+"""What a controller raises when its numerics fail: the engines end the walk as a fall that quotes it.
+Any other exception is a bug and propagates."""
+
+
+def non_finite_torque(robot: Robot, u: np.ndarray, stance: str) -> str:
+    """A fall's reason for torques u (relabeled, physical stance leg `stance`) whose u.u is not finite:
+    the physical actuators at fault, by name, with their torques."""
+    physical = robot.mirror.u(u) if stance == "right" else u
+    names = robot.actuator_limits()  # keyed by actuator name, in actuator order
+    bad = [f"{name} = {x:g} N m" for name, x in zip(names, physical) if not math.isfinite(x * x)]
+    return f"non-finite torque from the controller: {', '.join(bad)}"
 
 
 DAMPED_JOINT_PARAMETERS: Schema = {

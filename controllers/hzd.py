@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from bipedsim.dynamics import Dynamics
-from bipedsim.errors import InputError, SimulationError
+from bipedsim.errors import ControllerError, InputError
 from bipedsim.schema import Field
 from controllers.base import ControlInput, Controller
 from controllers.bezier import Bezier
@@ -101,7 +101,7 @@ class HZDController(Controller):
         a0, A = self.dynamics.acceleration_map(x.q, x.v, self.robot.B, x.domain.constraints)
         decoupling = J_y @ A  # L_g L_f h
         if abs(np.linalg.det(decoupling)) < 1e-12:
-            raise SimulationError(f"HZD decoupling matrix L_g L_f h is singular at t = {x.t:.4f} s")
+            raise ControllerError("HZD decoupling matrix L_g L_f h is singular")
         theta_dot = float(self._c_v @ x.v)
         eps, p = self.params["epsilon"], self.params
         drift = J_y @ a0 - ddh * theta_dot**2  # L_f^2 h

@@ -45,7 +45,7 @@ import numpy as np
 import pinocchio as pin
 
 from bipedsim.dynamics import Dynamics
-from bipedsim.errors import InputError, ModelError, SimulationError
+from bipedsim.errors import ControllerError, InputError, ModelError
 from bipedsim.model.constraints import Constraint, FrameContact, JointLock
 from bipedsim.model.terrain import Ground
 from bipedsim.schema import Field
@@ -204,7 +204,7 @@ class RouthianController(Controller):
         try:
             return np.linalg.solve(drive, target)
         except np.linalg.LinAlgError as exc:
-            raise SimulationError(f"Routhian reduction: singular actuation at t = {x.t:.4f} s") from exc
+            raise ControllerError("Routhian reduction: singular actuation") from exc
 
 
 def _joint_of_velocity(model: pin.Model, v_index: int) -> int:

@@ -31,7 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from bipedsim.dynamics import Dynamics
-from bipedsim.errors import InputError, ModelError, SimulationError
+from bipedsim.errors import ControllerError, InputError, ModelError
 from bipedsim.model.constraints import FrameContact
 from bipedsim.schema import Field
 from controllers.base import ControlInput, Controller
@@ -164,7 +164,7 @@ class SHSController(Controller):
         try:
             return np.linalg.solve(decoupling, target - J @ a0 - drift)
         except np.linalg.LinAlgError as exc:
-            raise SimulationError(f"SHS controller: singular decoupling matrix at t = {x.t:.4f} s") from exc
+            raise ControllerError("SHS controller: singular decoupling matrix") from exc
 
     def reset(self) -> None:
         self.x0 = self.params["x0"]  # until the first step's kinetic energy sets it (eq. 59)

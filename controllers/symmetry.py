@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from bipedsim.dynamics import Dynamics
-from bipedsim.errors import InputError, SimulationError
+from bipedsim.errors import ControllerError, InputError
 from bipedsim.schema import Field, Schema
 from controllers.base import DAMPED_JOINT_PARAMETERS, ControlInput, Controller, DampedJoints
 
@@ -88,7 +88,7 @@ class SymmetryController(Controller):
         try:
             solution = np.linalg.solve(np.hstack([self.robot.B[:, self._shaping], J.T]), target)
         except np.linalg.LinAlgError as exc:
-            raise SimulationError(f"controlled symmetry: singular actuation at t = {x.t:.4f} s") from exc
+            raise ControllerError("controlled symmetry: singular actuation") from exc
         u = np.zeros(self.robot.nu)
         u[self._shaping] = solution[: len(self._shaping)]
         u[self.damped.actuators] = self.damped.torques(x.q, x.v)

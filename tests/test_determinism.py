@@ -1,5 +1,5 @@
-"""A run is a function of its scenario: the same scenario gives bit-identical step records, in one
-process and across processes; and a MuJoCo warning ends a run as a fall that quotes MuJoCo's text."""
+"""A run is a function of its scenario: the same scenario (and seed) gives bit-identical step records,
+in one process and across processes, calm or disturbed; and a MuJoCo warning ends a run as a fall that quotes MuJoCo's text."""
 
 import json
 import subprocess
@@ -12,9 +12,21 @@ from bipedsim.cli import main
 from bipedsim.scenario import available_scenarios, load_scenario
 
 
+DISTURBED = {
+    "calm": [],
+    "noise": ["disturbances.sensors.angle_noise_rad=0.001", "disturbances.sensors.rate_noise_radps=0.01",
+              "disturbances.sensors.position_noise_m=0.0005", "disturbances.sensors.velocity_noise_mps=0.005",
+              "disturbances.sensors.seed=7"],
+    "rough": ["disturbances.terrain.rms_m=0.0005", "disturbances.terrain.start_m=0.4",
+              "disturbances.terrain.length_m=3", "disturbances.terrain.seed=7"],
+}
+"""Scenario overrides under which every scenario must repeat itself exactly."""
+
+
+@pytest.mark.parametrize("disturbed", DISTURBED)
 @pytest.mark.parametrize("name", available_scenarios())
-def test_the_same_scenario_gives_the_same_step_records(name):
-    scenario = load_scenario(name)
+def test_the_same_scenario_gives_the_same_step_records(name, disturbed):
+    scenario = load_scenario(name, DISTURBED[disturbed])
     first, second = (runner.run(scenario, 3).summary()["steps"] for _ in range(2))
     assert len(first) == 3 and first == second  # exact: floats compared bit for bit
 

@@ -237,10 +237,11 @@ def wrong_type(field: Field, key: str) -> st.SearchStrategy:
         return at(junk.filter(lambda v: not isinstance(v, str)))
     if field.kind is bool:
         return at(junk.filter(lambda v: not isinstance(v, bool)))
-    if field.kind is list:  # of names
-        assert field.item is str, key
+    if field.kind is list:  # of names, or of finite numbers
+        assert field.item in (str, float), key
+        item_ok = (lambda x: isinstance(x, str)) if field.item is str else finite_number
         return at(junk.filter(lambda v: not isinstance(v, list))
-                  | st.lists(junk, min_size=1, max_size=4).filter(lambda v: not all(isinstance(x, str) for x in v)))
+                  | st.lists(junk | non_finite, min_size=1, max_size=4).filter(lambda v: not all(item_ok(x) for x in v)))
     assert field.kind is dict, key
     not_a_table = at(junk.filter(lambda v: not isinstance(v, dict)))
     if field.item is object:  # controller.params: checked by the controller

@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 from functools import partial
 from typing import Callable, Iterator
 
+import math
+
 import numpy as np
 import pinocchio as pin
 from scipy.integrate import DOP853, solve_ivp
@@ -46,7 +48,7 @@ from bipedsim.model.constraints import FrameContact
 from bipedsim.model.domains import LEGS, Domain
 from bipedsim.model.robot import Robot
 from bipedsim.model.terrain import Ground
-from controllers.base import ControlInput, Controller
+from controllers.base import NUMERICAL_FAILURES, ControlInput, Controller, non_finite_torque
 
 ANALYSIS_TOLERANCE = 1e-11
 """Integration tolerance (relative and absolute) for Poincaré analysis: finite-difference Jacobians
@@ -166,8 +168,24 @@ class HybridModel:
         return ControlInput(t, q, v, "left" if step % 2 == 0 else "right", step, step_time, domain)
 
     def torques(self, domain: Domain, t: float, q, v, step: int = 0, t0: float = 0.0) -> np.ndarray:
-        """The controller's torques at (q, v) in a domain, `step` having begun at t0."""
-        return self.controller.torques(self._input(domain, t, q, v, step, t - t0))
+        """The controller's torques at (q, v) in a domain, `step` having begun at t0.
+
+        Raises:
+            Fall: the controller failed (`_control`) or gave a torque that is not finite.
+        """
+        x = self._input(domain, t, q, v, step, t - t0)
+        u = self._control(self.controller.torques, x)
+        if not math.isfinite(u.dot(u)):
+            raise Fall(non_finite_torque(self.robot, u, x.stance), t)
+        return u
+
+    @staticmethod
+    def _control(method: Callable[[ControlInput], np.ndarray | None], x: ControlInput) -> np.ndarray | None:
+        """A controller method at x; its numerical failure (`NUMERICAL_FAILURES`) is a Fall at x.t."""
+        try:
+            return method(x)
+        except NUMERICAL_FAILURES as exc:
+            raise Fall(f"controller failed: {exc}", x.t) from exc
 
     def constrained(self, domain: Domain, t: float, q, v, step: int = 0, t0: float = 0.0):
         """(acceleration, multipliers) in a domain."""
@@ -303,7 +321,7 @@ class HybridModel:
         checks: list[Check] = []
         v_plus = v_minus
         if domain.relabel:
-            self.controller.on_impact(self._input(domain, t, q, v_minus, step, 0.0))
+            self._control(self.controller.on_impact, self._input(domain, t, q, v_minus, step, 0.0))
         if domain.impact is not None:
             v_plus, impulse = self.dynamics.impact(q, v_minus, domain.impact)
             checks += constraint_checks(domain.impact, split_multipliers(domain.impact, impulse),
@@ -325,11 +343,12 @@ class HybridModel:
         `stop` (default: the section domain) as the step's pre-impact state.
 
         Raises:
-            Fall: the hip dropped below its minimum height or no transition came within the step limit.
+            Fall: the hip dropped below its minimum height, no transition came within the step limit, or
+                the controller failed.
         """
         domain, stop = start or self.first_domain, stop or self.section
         if domain is self.first_domain:  # a step starts just after a relabeling impact
-            self.controller.on_footstrike(self._input(domain, t0, q, v, step, 0.0))
+            self._control(self.controller.on_footstrike, self._input(domain, t0, q, v, step, 0.0))
         t, t_end = t0, t0 + self.max_step_duration
         record = HybridStep(q, v, q, v, q, v, 0.0, 0.0)
         worst: dict[str, tuple[float, Check, float, str]] = {}

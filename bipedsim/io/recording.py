@@ -238,7 +238,7 @@ def _log_events(rec: rr.RecordingStream, sim: Simulation, result: RunResult) -> 
         rec.send_columns("events/contact", indexes=[rr.TimeColumn(TIMELINE, duration=[e.time for e in others])],
                          columns=rr.TextLog.columns(text=texts, level=["WARN" if e.scuff else "INFO" for e in others]))
     if result.fell:
-        rec.set_time(TIMELINE, duration=result.sim_time)
+        rec.set_time(TIMELINE, duration=result.fall_time)
         rec.log("events/fall", rr.TextLog(result.fall_reason, level="WARN"))
 
 

@@ -39,6 +39,12 @@ the step record with the swing foot's clearance. Only robots with the scuffing e
 (straight-legged compass walkers, robot.toml) have it switched off from the moment the former stance
 foot leaves the ground until the swing foot has passed the stance foot and is above the ground, as
 the papers assume; then it is armed.
+
+Faults end the walk as a fall at the control tick where the loop finds them, with the steps walked so
+far: a controller's numerical failure (`controllers.base.NUMERICAL_FAILURES`: a singular matrix, a
+Newton solve that did not converge) or a torque that is not finite (it never reaches `ctrl`), a MuJoCo
+warning (a blow-up of the integrator: its automatic reset to the keyframe is off, so state and clock
+stay where it happened) and an interruption (`run(interrupted=...)`, e.g. SIGINT).
 """
 
 from __future__ import annotations
@@ -66,14 +72,14 @@ from bipedsim.engines.mujoco.records import (
     StopRules,
     Trajectory,
 )
-from bipedsim.engines.mujoco.disturbances import Push
+from bipedsim.engines.mujoco.disturbances import Disturbances
 from bipedsim.engines.mujoco.scene import compile_scene, control_substeps
 from bipedsim.errors import Fall, ModelError
 from bipedsim.model.domains import LEGS, Domain, other_leg
 from bipedsim.model.robot import Robot
 from bipedsim.model.sources import FLOOR_GEOM
-from bipedsim.model.terrain import Ground
-from controllers.base import ControlInput, Controller
+from bipedsim.model.terrain import BEHIND_M, FLAT_REACH_M, Ground
+from controllers.base import NUMERICAL_FAILURES, ControlInput, Controller, non_finite_torque
 
 ONSET_PENETRATION = 1e-9
 """Depth (m) of the landing foot in the floor at the end of the aligned impact step: so small that
@@ -94,7 +100,15 @@ WARNING_CHECK = 10
 SETTLED = 0.02
 """The impact has settled when the landing foot's normal speed is below this fraction of its speed at the strike."""
 
+_CORNERS = {int(mujoco.mjtGeom.mjGEOM_SPHERE): None,
+            int(mujoco.mjtGeom.mjGEOM_BOX): np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)}
+"""Contact geoms the loop can measure on a terrain: a box's corners in units of its half sizes."""
+
 _WARNINGS = [w.name for w in mujoco.mjtWarning.__members__.values() if w.name != "mjNWARNING"]
+
+
+def _not_interrupted() -> None:
+    """A run nobody interrupts (`Simulation.run`'s default)."""
 
 
 class Simulation:
@@ -102,7 +116,7 @@ class Simulation:
 
     Args:
         robot: the robot; its scene is compiled with the ground applied.
-        ground: slope and friction.
+        ground: slope, friction and terrain (a run's, not an analysis's).
         controller: gets relabeled Pinocchio states, returns actuator torques.
         control_period: controller period, s; a whole multiple of the timestep.
         timestep: MuJoCo timestep, s; None keeps the model's.
@@ -110,32 +124,39 @@ class Simulation:
         align_impacts: shorten the MuJoCo step in which a foot lands (see module doc).
         section: the domain whose guard is the Poincaré section of `return_map` (default: the
             relabeling one, the footstrike).
-        push: a push the walk gets (`disturbances.Push`), or None.
+        disturbances: what a disturbed walk changes (`disturbances.Disturbances`): a push, the simulated
+            body, the actuators, the state the controller sees.
     """
 
     def __init__(self, robot: Robot, ground: Ground, controller: Controller, control_period: float,
                  timestep: float | None = None, stop: StopRules = StopRules(), align_impacts: bool = True,
-                 section: str | None = None, push: Push | None = None):
+                 section: str | None = None, disturbances: Disturbances = Disturbances()):
         self.robot, self.ground, self.controller, self.stop = robot, ground, controller, stop
         self.align_impacts = align_impacts
-        self.model = compile_scene(robot, ground, timestep)
+        self.model = compile_scene(robot, ground, timestep, disturbances.actuation)
+        # A blow-up (a NaN, infinite or huge qpos, qvel or qacc) must not reset the state and the clock to
+        # the keyframe, as MuJoCo does by default: the loop ends the walk there as a fall (`_fall`).
+        self.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
         self.data = mujoco.MjData(self.model)
         self.timestep = float(self.model.opt.timestep)
         self.substeps = control_substeps(control_period, self.timestep)
         self.dynamics = Dynamics(robot)
         self.section = robot.domains[section] if section else robot.relabeling_domain
         self.ids = robot.mujoco_indices(self.model)
-        self.push = push
+        self.push = push = disturbances.push
         if push is not None:
-            site = self.ids.torso_site if push.target == "torso" else self.ids.hip_site
-            if site is None:
-                raise ModelError(f"{robot.source.path}: a push on the torso needs a torso site; robot "
-                                 f"'{robot.name}' has none (push the hip)")
-            self._push_body = int(self.model.site_bodyid[site])
+            self._push_body = self._target_body(push.target, "a push")
+        if disturbances.mismatch is not None:
+            disturbances.mismatch.apply(self.model, self._target_body(disturbances.mismatch.target, "a mismatch"))
+        self.observer = None if disturbances.sensing is None else disturbances.sensing.observer(self.model)
         self._points = self.ids.contact_points
         self._leg_points = {leg: self.ids.of_leg(leg) for leg in LEGS}
         self._found_adr = self.ids.sensor_adr
         self._floor = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM)
+        self._terrain = ground.terrain
+        if self._terrain is not None and any(self.model.geom_type[g] not in _CORNERS for g in self.ids.geom):
+            raise ModelError(f"{robot.source.path}: a terrain needs contact geoms that are spheres or boxes (the "
+                             "loop measures their depth from the terrain's height under their lowest points)")
         self._contact_flags = [(int(self.model.geom_contype[g]), int(self.model.geom_conaffinity[g]))
                                for g in self.ids.geom]
         self._fromto = np.zeros(6)
@@ -147,6 +168,15 @@ class Simulation:
         self._normal = tuple(ground.normal.tolist())
         self._warnings = self.data.warning.number  # a live view of MuJoCo's warning counters
         self._cos_max_tilt = math.cos(stop.max_torso_tilt)
+        self._interrupted: Callable[[], str | None] = _not_interrupted
+
+    def _target_body(self, target: str, what: str) -> int:
+        """The body of the robot's hip or torso site (a disturbance's target)."""
+        site = self.ids.torso_site if target == "torso" else self.ids.hip_site
+        if site is None:
+            raise ModelError(f"{self.robot.source.path}: {what} on the torso needs a torso site; robot "
+                             f"'{self.robot.name}' has none (target the hip)")
+        return int(self.model.site_bodyid[site])
 
     # ------------------------------------------------------------------------- state
     def _point_index(self, physical_leg: str, point: str) -> int:
@@ -180,8 +210,23 @@ class Simulation:
 
     def _geom_depth(self, d: mujoco.MjData, geom: int) -> float:
         """How deep a collision geom is in the floor, m (negative: above it), for the kinematics in
-        `d`; its closest point to the floor is left in self._fromto[3:]."""
-        return -mujoco.mj_geomDistance(self.model, d, self._floor, geom, 1.0, self._fromto)
+        `d`; its closest point to the floor is left in self._fromto[3:].
+
+        On a terrain (whose heightfield `mj_geomDistance` cannot measure), the deepest of the geom's
+        candidate lowest points below the terrain's height under it, along the ground normal: a
+        sphere's below its centre, a box's corners. Exact on the flat stretches; where the ground is
+        rough, within (size)² / correlation length."""
+        if self._terrain is None:
+            return -mujoco.mj_geomDistance(self.model, d, self._floor, geom, 1.0, self._fromto)
+        normal, size = self.ground.normal, self.model.geom_size[geom]
+        if self.model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_SPHERE:
+            points = (d.geom_xpos[geom] - size[0] * normal)[None, :]
+        else:
+            points = d.geom_xpos[geom] + (_CORNERS[int(self.model.geom_type[geom])] * size) @ d.geom_xmat[geom].reshape(3, 3).T
+        depths = self.ground.terrain.height_at(points @ self.ground.forward, points @ self.ground.lateral) - points @ normal
+        deepest = int(np.argmax(depths))
+        self._fromto[3:] = points[deepest]
+        return float(depths[deepest])
 
     def pin_state(self, qpos: np.ndarray, qvel: np.ndarray, stance: str) -> tuple[np.ndarray, np.ndarray]:
         """Relabeled (stance = 'left') Pinocchio state of a MuJoCo state with the given physical stance.
@@ -208,7 +253,8 @@ class Simulation:
     # -------------------------------------------------------------------------- runs
     def run(self, q0: np.ndarray, v0: np.ndarray, steps: int, *, pre_impact: bool = False,
             start: Domain | None = None, until: Domain | None = None, record_every: int = 0,
-            progress: Callable[[int], None] | None = None) -> RunResult:
+            progress: Callable[[int], None] | None = None,
+            interrupted: Callable[[], str | None] | None = None) -> RunResult:
         """Walk `steps` steps from the relabeled state (q0, v0) with the left leg in stance.
 
         Args:
@@ -221,11 +267,16 @@ class Simulation:
                 comes before the steps are walked.
             record_every: keep every n-th control tick in the trajectory (0: keep none).
             progress: called with the number of completed steps after each footstrike.
+            interrupted: read every WARNING_CHECK control ticks; what it returns once the run must stop
+                (e.g. 'SIGINT') ends the walk there as a fall, 'interrupted (SIGINT)'.
         """
         robot = self.robot
+        self._interrupted = interrupted or _not_interrupted
         start = start or (robot.relabeling_domain if pre_impact else robot.first_domain)
         self.set_state(q0, v0, "left", "right" if pre_impact else None)
         self.controller.reset()
+        if self.observer is not None:
+            self.observer.reset()
         wall = time.perf_counter()
         try:
             records, events, fall = self._walk(steps, pre_impact, start, until, record_every, progress)
@@ -235,6 +286,7 @@ class Simulation:
             self.model.opt.timestep = self.timestep
         return RunResult(
             steps=records, events=events, fell=fall is not None, fall_reason=None if fall is None else str(fall),
+            fall_time=None if fall is None else fall.time,
             sim_time=float(self.data.time), wall_time=time.perf_counter() - wall,
             trajectory=self._trajectory if record_every else None,
         )
@@ -323,11 +375,12 @@ class Simulation:
         peak_u = np.zeros(robot.nu)  # running max of |u| over the step
         last_swing_height = math.inf
         stop = self.stop
+        terrain = self._terrain
         torso = self.ids.torso_site
         found_before = sensordata[found_adr] > 0
         previous = None  # (t, qpos, qvel, qacc, q) of the last control tick of this step
         joint_armed = False
-        push = self.push
+        push, observer = self.push, self.observer
         push_from = push_until = math.inf  # the push's window, once its step has begun
         d.xfrc_applied[:] = 0.0  # a run that ended during a push leaves it applied
         while True:
@@ -337,7 +390,13 @@ class Simulation:
             swing_points, landing = self._leg_points[swing], landing_of[swing]
             qpos, qvel = d.qpos.copy(), d.qvel.copy()
             q, v = self.pin_state(qpos, qvel, stance)
-            u = controller.torques(ControlInput(t, q, v, stance, len(records), t - step.start_time, domain))
+            q_seen, v_seen = (q, v) if observer is None else self.pin_state(*observer.observe(qpos, qvel), stance)
+            try:
+                u = controller.torques(ControlInput(t, q_seen, v_seen, stance, len(records), t - step.start_time, domain))
+            except NUMERICAL_FAILURES as exc:
+                return records, events, self._controller_fall(f"controller failed: {exc}", t, step.start_time)
+            if not math.isfinite(u.dot(u)):  # a NaN or infinite torque never reaches MuJoCo
+                return records, events, self._controller_fall(non_finite_torque(robot, u, stance), t, step.start_time)
             ctrl[:] = mirror_u(u) if stance == "right" else u
             if push_from <= t < push_until:  # held over the control period, like the torques
                 if not d.xfrc_applied[self._push_body].any():
@@ -355,7 +414,8 @@ class Simulation:
             # rounding (a hair above or below the onset) choose between two different first steps.
             near_ground = False
             if role == "armed" and not initial_strike:
-                swing_height = site_xpos[sites[landing]] @ normal
+                swing_height = site_xpos[sites[landing]] @ normal if terrain is None \
+                    else self.ground.height(site_xpos[sites[landing]])
                 near_ground = swing_height < NEAR_GROUND and swing_height < last_swing_height
                 last_swing_height = swing_height
             # Contact forces at t (sensordata), then integration to t + dt, or to the landing.
@@ -374,8 +434,12 @@ class Simulation:
                 record, hip_W, landing_speed = self._footstrike(onset, stance, len(records), step)
                 events.append(Event(ONSET, self._name(landing), onset[0], -1 if initial_strike else len(records),
                                     record.pre_impact, guard_of=relabeling.name))
-                controller.on_impact(ControlInput(onset[0], *self.pin_state(onset[1].copy(), onset[2].copy(), stance),
-                                                  stance, len(records), onset[0] - step.start_time, relabeling))
+                try:
+                    controller.on_impact(ControlInput(onset[0], *self.pin_state(onset[1].copy(), onset[2].copy(), stance),
+                                                      stance, len(records), onset[0] - step.start_time, relabeling))
+                except NUMERICAL_FAILURES as exc:
+                    return records, events, self._controller_fall(f"controller failed at the footstrike: {exc}", t,
+                                                                  step.start_time)
                 domain, joint_armed, struck = robot.domains[relabeling.next], False, True
                 if not initial_strike:
                     records.append(record)
@@ -435,7 +499,11 @@ class Simulation:
                 if step.settle_speed is not None and self._normal_speed(sites[foot_of[stance]]) < step.settle_speed:
                     # The impact has settled: this is MuJoCo's post-impact state.
                     step.post_impact, step.settle_speed = robot.section_coordinates(q, v), None
-                    controller.on_footstrike(ControlInput(t, q, v, stance, len(records), t - step.start_time, domain))
+                    try:
+                        controller.on_footstrike(ControlInput(t, q, v, stance, len(records), t - step.start_time, domain))
+                    except NUMERICAL_FAILURES as exc:
+                        return records, events, self._controller_fall(f"controller failed after the footstrike: {exc}",
+                                                                      t, step.start_time)
                 if heights is not None and not struck:
                     step.swing_heights.append(heights)
                 if role == "swing" and (site_xpos[sites[landing]] - site_xpos[sites[foot_of[stance]]]) @ forward > 0:
@@ -447,9 +515,10 @@ class Simulation:
             np.maximum(peak_u, np.abs(u), out=peak_u)
 
             # Falls: cheap tests every tick; `_fall` says which and why.
-            if site_xpos[hip_site] @ normal < stop.min_hip_height or t - step.start_time > stop.max_step_duration \
+            if (site_xpos[hip_site] @ normal if terrain is None else self._above_terrain(site_xpos[hip_site])) \
+                    < stop.min_hip_height or t - step.start_time > stop.max_step_duration \
                     or (torso is not None and d.site_xmat[torso][2::3] @ normal < self._cos_max_tilt) \
-                    or (tick % WARNING_CHECK == 0 and self._warnings.any()) or not t == t:
+                    or (tick % WARNING_CHECK == 0 and (self._warnings.any() or self._interrupted())) or not t == t:
                 return records, events, self._fall(t, step.start_time, check_warnings=True)
             if record_every and tick % record_every == 0:
                 self._trajectory.add(t, qpos, qvel, d, domain.name, stance, controller.virtual_constraints(q, v))
@@ -465,6 +534,12 @@ class Simulation:
                         onset = aligned
             else:
                 mujoco.mj_step(m, d, nstep=substeps_after_tick)
+
+    def _above_terrain(self, p_W: np.ndarray) -> float:
+        """A point's height above the terrain, m; -inf where the terrain does not reach (a fall)."""
+        if not self._terrain.covers(p_W @ self.ground.forward, p_W @ self.ground.lateral):
+            return -math.inf
+        return self.ground.height(p_W)
 
     def _heights(self, d: mujoco.MjData, points: np.ndarray) -> np.ndarray:
         """Heights above the floor of contact points' collision geoms (their distance to it), m."""
@@ -638,16 +713,22 @@ class Simulation:
         return record, hip_W, landing_speed
 
     def _fall(self, t: float, step_start: float, check_warnings: bool) -> Fall | None:
-        """Why the walker has fallen at t, or None. MuJoCo warnings are checked when `check_warnings`."""
+        """Why the walk ends at t (a fall, a MuJoCo warning, an interruption), or None. MuJoCo warnings
+        are checked when `check_warnings`."""
         warnings = self._warnings
         p_W_hip = self.data.site_xpos[self.ids.hip_site]
         if check_warnings and warnings.any():
             texts = [f"{name}: {mujoco.mju_warningText(i, int(self.data.warning[i].lastinfo))}"
                      for i, (name, n) in enumerate(zip(_WARNINGS, warnings)) if n]
             return Fall(f"MuJoCo warning {'; '.join(texts)}", t)
-        hip_height = float(p_W_hip @ self.ground.normal)
+        hip_height = float(self.ground.height(p_W_hip))
         if not hip_height == hip_height:  # NaN
             return Fall("non-finite state", t)
+        s, y = float(p_W_hip @ self.ground.forward), float(p_W_hip @ self.ground.lateral)
+        if self._terrain is not None and not self._terrain.covers(s, y):
+            return Fall(f"hip at {s:.3f} m along and {y:.3f} m across the ground, off the terrain (it covers "
+                        f"{-BEHIND_M:g} to {self._terrain.end_m:g} m along, {FLAT_REACH_M:g} m either side, its "
+                        f"rough patch {self._terrain.half_width_m:g} m)", t)
         if hip_height < self.stop.min_hip_height:
             return Fall(f"hip {hip_height:.3f} m above the ground, below the {self.stop.min_hip_height} m limit", t)
         if t - step_start > self.stop.max_step_duration:
@@ -659,4 +740,12 @@ class Simulation:
                 tilt = math.acos(max(-1.0, min(1.0, cos_tilt)))
                 return Fall(f"torso tilted {tilt:.3f} rad from the ground normal, beyond the "
                             f"{self.stop.max_torso_tilt} rad limit", t)
+        interrupted = self._interrupted()
+        if interrupted:
+            return Fall(f"interrupted ({interrupted})", t)
         return None
+
+    def _controller_fall(self, reason: str, t: float, step_start: float) -> Fall:
+        """The fall a controller's failure at t ends the walk with: `_fall`'s when it finds one (a MuJoCo
+        warning or a non-finite state makes any controller fail), else `reason`."""
+        return self._fall(t, step_start, check_warnings=True) or Fall(reason, t)

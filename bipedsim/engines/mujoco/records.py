@@ -130,12 +130,14 @@ class Trajectory:
 
 @dataclass
 class RunResult:
-    """The outcome of a MuJoCo run: its steps, every event, and how it ended."""
+    """The outcome of a MuJoCo run: its steps, every event, and how it ended (a fall: why, and the
+    control tick at which the loop found it, s)."""
 
     steps: list[StepRecord]
     events: list[Event]
     fell: bool
     fall_reason: str | None
+    fall_time: float | None
     sim_time: float
     wall_time: float
     trajectory: Trajectory | None

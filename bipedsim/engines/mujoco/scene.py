@@ -5,15 +5,27 @@ from __future__ import annotations
 import math
 
 import mujoco
+import numpy as np
 
+from bipedsim.engines.mujoco.disturbances import Actuation
 from bipedsim.errors import InputError, ModelError
 from bipedsim.model.robot import Robot
 from bipedsim.model.sources import FLOOR_GEOM
-from bipedsim.model.terrain import Ground
+from bipedsim.model.terrain import FLAT_REACH_M, Ground
+
+TERRAIN_GEOM = "terrain"
+"""Name of the terrain's heightfield and prefix of its geoms' names."""
+TERRAIN_BOX_HALF_THICKNESS = 0.5
+"""Half thickness of the boxes of the terrain's flat stretches, m."""
+TERRAIN_HFIELD_BASE = 0.1
+"""Depth of the terrain's heightfield below its lowest point, m."""
+TERRAIN_HIDDEN_GROUP = 5
+"""Geom group of the floor plane on a terrain: one MuJoCo's viewer does not show by default."""
 
 
 def apply_ground(spec: mujoco.MjSpec, ground: Ground, source: str) -> None:
-    """Tilt the scene's floor plane by the slope and give floor and feet the friction coefficient."""
+    """Tilt the scene's floor plane by the slope, give floor and feet the friction coefficient and,
+    on a terrain, put the terrain's geoms in the floor's place."""
     try:
         floor = spec.geom(FLOOR_GEOM)
     except (KeyError, ValueError):
@@ -25,12 +37,45 @@ def apply_ground(spec: mujoco.MjSpec, ground: Ground, source: str) -> None:
     for geom in spec.geoms:
         if geom.contype or geom.conaffinity or geom is floor:
             geom.friction = [ground.friction, *geom.friction[1:]]
+    if ground.terrain is not None:
+        _add_terrain(spec, ground, floor)
 
 
-def compile_scene(robot: Robot, ground: Ground, timestep: float | None = None) -> mujoco.MjModel:
-    """The robot's scene compiled with `ground` applied and, if given, the timestep (s)."""
+def _add_terrain(spec: mujoco.MjSpec, ground: Ground, floor: mujoco.MjsGeom) -> None:
+    """The terrain's collision geoms, tilted and rubbing like the floor, in its place: boxes for the
+    flat stretches (their contact that of the plane), a heightfield for the rough patch. The floor
+    plane keeps its orientation (recordings read the ground normal from it) but loses its contact, and
+    is hidden (group TERRAIN_HIDDEN_GROUP), so that it neither props the feet up nor covers a step down."""
+    terrain, forward, normal = ground.terrain, ground.forward, ground.normal
+    look = {"quat": list(floor.quat), "friction": list(floor.friction), "rgba": list(floor.rgba),
+            "material": floor.material}
+    floor.contype = floor.conaffinity = 0
+    floor.group = TERRAIN_HIDDEN_GROUP
+    for i, (s_from, s_to, height) in enumerate(terrain.flat_pieces()):
+        spec.worldbody.add_geom(name=f"{TERRAIN_GEOM}_flat{i}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                                size=[0.5 * (s_to - s_from), FLAT_REACH_M, TERRAIN_BOX_HALF_THICKNESS],
+                                pos=0.5 * (s_from + s_to) * forward + (height - TERRAIN_BOX_HALF_THICKNESS) * normal,
+                                **look)
+    grid = terrain.grid
+    if grid is not None:
+        low, span = float(grid.min()), float(np.ptp(grid))
+        rows, cols = terrain.shape
+        spec.add_hfield(name=TERRAIN_GEOM, nrow=rows, ncol=cols,
+                        size=[0.5 * (terrain.patch_end_m - terrain.start_m), terrain.half_width_m, span,
+                              TERRAIN_HFIELD_BASE],
+                        userdata=((grid - low) / span).ravel().tolist())
+        spec.worldbody.add_geom(name=f"{TERRAIN_GEOM}_rough", type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname=TERRAIN_GEOM,
+                                pos=0.5 * (terrain.start_m + terrain.patch_end_m) * forward + low * normal, **look)
+
+
+def compile_scene(robot: Robot, ground: Ground, timestep: float | None = None,
+                  actuation: Actuation | None = None) -> mujoco.MjModel:
+    """The robot's scene compiled with `ground` applied and, if given, the timestep (s) and the
+    actuators' lag and limits."""
     spec = robot.scene_spec()
     apply_ground(spec, ground, str(robot.source.path))
+    if actuation is not None:
+        actuation.apply(spec)
     if timestep:
         spec.option.timestep = timestep
     model = spec.compile()
