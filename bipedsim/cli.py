@@ -181,7 +181,7 @@ def cmd_run(args) -> int:
         if args.record:
             from bipedsim.io.recording import write_recording
 
-            write_recording(Path(args.record), report.setup.simulation(), report.result, scenario.name)
+            write_recording(Path(args.record), report.setup.simulation(disturbed=True), report.result, scenario.name)
 
     rows = [
         ("outcome", _outcome(summary)),
@@ -397,7 +397,7 @@ def _gait(args, spec: str, steps: int | None, engine: str = "mujoco"):
         if [s["pre_impact"] for s in report.summary()["steps"]] != recorded:
             raise InputError(f"{spec}: its step records differ from a new run of '{scenario.name}' with its "
                              f"overrides (a different scenario file or bipedsim version?)")
-    return report.setup, gait_of_run(report.setup.simulation(), report.result, label)
+    return report.setup, gait_of_run(report.setup.simulation(disturbed=True), report.result, label)
 
 
 def cmd_report(args) -> int:

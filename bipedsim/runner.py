@@ -48,9 +48,17 @@ class Setup:
                           align_impacts=s.align_impacts, section=s.section or None,
                           disturbances=s.disturbances if disturbed else Disturbances())
 
-    def hybrid(self, tolerance: float = ANALYSIS_TOLERANCE) -> HybridModel:
+    def hybrid(self, tolerance: float = ANALYSIS_TOLERANCE, disturbed: bool = False) -> HybridModel:
+        """The rigid model; when `disturbed` (a walk, not an analysis), on the scenario's step up or down
+        (the one disturbance it expresses: a rough heightfield is an input error here)."""
         s = self.scenario
-        return HybridModel(self.robot, self.ground, self.controller, max_step_duration=s.max_step_duration_s,
+        ground = self.ground
+        if disturbed and s.terrain is not None:
+            if s.terrain.rms_m:
+                raise InputError(f"{s.source}: key 'disturbances.terrain.rms_m': the hybrid (rigid) model walks on "
+                                 "a plane or a step, not on rough ground; expected 0 for a hybrid walk")
+            ground = replace(ground, terrain=s.terrain)
+        return HybridModel(self.robot, ground, self.controller, max_step_duration=s.max_step_duration_s,
                            min_hip_height=s.min_hip_height_m, section=s.section or None, tolerance=tolerance)
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -91,7 +99,8 @@ class RunReport:
             "robot": s.robot,
             "controller": s.controller,
             "slope_deg": s.slope_deg,
-            "disturbances": {k: v for k, v in dataclasses.asdict(s.disturbances).items() if v is not None},
+            "disturbances": {k: v for k, v in dataclasses.asdict(s.disturbances).items() if v is not None}
+            | ({"terrain": dataclasses.asdict(s.terrain)} if s.terrain is not None else {}),
             "steps_requested": self.steps_requested,
             "steps_completed": len(steps),
             "fell": self.result.fell,
@@ -478,11 +487,11 @@ def stress(name: str, kind: str, values: list[float], steps: int | None = None, 
 
 
 def hybrid_walk(scenario: Scenario, steps: int | None = None) -> tuple[Setup, HybridModel, list[HybridStep], str | None]:
-    """Walk the scenario on the hybrid model (WALKING_TOLERANCE) from its initial state: (setup, model,
-    the steps walked, why it fell or None)."""
+    """Walk the scenario on the hybrid model (WALKING_TOLERANCE) from its initial state, on its step up
+    or down if it has one: (setup, model, the steps walked, why it fell or None)."""
     built = setup(scenario)
     q, v, pre_impact = built.initial_state()
-    model = built.hybrid(WALKING_TOLERANCE)
+    model = built.hybrid(WALKING_TOLERANCE, disturbed=True)
     walked: list[HybridStep] = []
     try:
         if pre_impact:

@@ -137,3 +137,33 @@ def test_bad_terrain_keys_are_named(capsys, key, value, message):
                  "--steps", "1", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert f"key 'disturbances.terrain.{message}" in err and "Traceback" not in err
+
+
+# ------------------------------------------------------------------------- the hybrid (rigid) model
+STEP_DOWN = ["disturbances.terrain.step_height_m=-0.002", "disturbances.terrain.step_distance_m=2.0"]
+
+
+def _hybrid_pre_impacts(overrides: list[str], steps: int) -> tuple[np.ndarray, str | None]:
+    built, _, walked, fell = runner.hybrid_walk(load_scenario("compass3d-divider", overrides), steps)
+    return np.array([built.robot.section_coordinates(s.q_minus, s.v_minus) for s in walked]), fell
+
+
+def test_a_step_down_changes_the_rigid_walk_where_the_foot_lands_past_it_as_it_changes_mujocos():
+    steps = 5
+    flat, stepped = _hybrid_pre_impacts([], steps)[0], _hybrid_pre_impacts(STEP_DOWN, steps)
+    assert stepped[1] is None
+    hybrid_change = stepped[0] - flat
+    mujoco_change = _pre_impacts(_walk(STEP_DOWN, steps)) - _pre_impacts(_walk([], steps))
+    assert np.abs(hybrid_change[:3]).max() == 0.0 and np.abs(hybrid_change[3]).max() > 1e-2  # lands past 2 m at step 3
+    assert np.abs(hybrid_change[3] - mujoco_change[3]).max() < 0.02 * np.abs(mujoco_change[3]).max()
+
+
+def test_a_rigid_swing_foot_that_meets_the_riser_of_a_step_up_is_a_fall_that_says_so():
+    _, fell = _hybrid_pre_impacts(["disturbances.terrain.step_height_m=0.05", "disturbances.terrain.step_distance_m=2.0"], 8)
+    assert fell is not None and "the landing foot met the riser of a step up" in fell
+
+
+def test_rough_ground_on_the_rigid_model_is_an_input_error(capsys, tmp_path):
+    assert main(["compare", "compass3d-divider", "compass3d-divider", "--engine-b", "hybrid", "--steps", "2",
+                 "--out", str(tmp_path / "compare.png"), "--set", "disturbances.terrain.rms_m=0.001", "--quiet"]) == 2
+    assert "key 'disturbances.terrain.rms_m': the hybrid (rigid) model walks on a plane or a step" in capsys.readouterr().err

@@ -23,11 +23,10 @@ The Poincaré section is the guard of a named domain (default: the relabeling on
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import partial
 from typing import Callable, Iterator
-
-import math
 
 import numpy as np
 import pinocchio as pin
@@ -49,6 +48,10 @@ from bipedsim.model.domains import LEGS, Domain
 from bipedsim.model.robot import Robot
 from bipedsim.model.terrain import Ground
 from controllers.base import NUMERICAL_FAILURES, ControlInput, Controller, non_finite_torque
+
+_RISER_GAP = 1e-6
+"""Height (m) of the landing foot above the terrain at a located footstrike beyond which the guard did
+not reach 0 but jumped through it: at the edge of a step up, the foot meeting its riser."""
 
 ANALYSIS_TOLERANCE = 1e-11
 """Integration tolerance (relative and absolute) for Poincaré analysis: finite-difference Jacobians
@@ -214,7 +217,8 @@ class HybridModel:
         data = self._kinematics
         pin.framesForwardKinematics(self.robot.model, data, y[: self.robot.nq])
         stance = data.oMf[domain.contacts[0].frame_id].translation
-        return np.array([self.ground.normal @ (data.oMf[f].translation - stance) for f in frames])
+        return np.array([self.ground.normal @ (data.oMf[f].translation - stance)
+                         - self.ground.rise(data.oMf[f].translation, stance) for f in frames])
 
     def _watch(self, domain: Domain, frames: list[int], t: float, y: np.ndarray, step: int, t0: float) -> np.ndarray:
         """The phase's event functions at (t, y), from one kinematics pass:
@@ -243,8 +247,9 @@ class HybridModel:
             return pin.updateFramePlacement(model, data, frame_id).translation
 
         if g.kind == "foot_height":
-            offset = position(g.frame_id) - position(domain.contacts[0].frame_id)
-            guard = float(self.ground.normal.dot(offset))
+            landing, stance = position(g.frame_id), position(domain.contacts[0].frame_id)
+            offset = landing - stance
+            guard = float(self.ground.normal.dot(offset)) - self.ground.rise(landing, stance)
             arm = min(guard, float(self.ground.forward.dot(offset)))
         elif g.kind == "joint":
             guard = float(y[g.q_index] - g.value)
@@ -289,6 +294,10 @@ class HybridModel:
                     t_from = crossings.find(_ARM, t, values[_ARM], new[_ARM], 1.0)
                     guard_from = watch(t_from, crossings.state(t_from))[_GUARD]
             t_guard = crossings.find(_GUARD, t_from, guard_from, new[_GUARD], direction) if armed else None
+            if t_guard is not None and self.ground.terrain is not None and domain.guard.kind == "foot_height" \
+                    and abs(watch(t_guard, crossings.state(t_guard))[_GUARD]) > _RISER_GAP:
+                raise Fall("the landing foot met the riser of a step up (the guard jumped through 0 at its edge)",
+                           t_guard)
             t_fall = crossings.find(_FALLEN, t, values[_FALLEN], new[_FALLEN], -1.0)
             if t_fall is not None and (t_guard is None or t_fall < t_guard):
                 raise Fall("hip fell below the minimum height", t_fall)

@@ -62,6 +62,13 @@ class Ground:
             return p_W @ self.normal
         return p_W @ self.normal - self.terrain.height_at(p_W @ self.forward, p_W @ self.lateral)
 
+    def rise(self, p_W: np.ndarray, base_W: np.ndarray) -> float:
+        """How much higher the terrain is under point p_W than under base_W, m (0 without a terrain)."""
+        if self.terrain is None:
+            return 0.0
+        return float(self.terrain.height_at(p_W @ self.forward, p_W @ self.lateral)
+                     - self.terrain.height_at(base_W @ self.forward, base_W @ self.lateral))
+
 
 BEHIND_M = 1.0
 """How far the terrain reaches behind the origin (the initial stance foot), m."""
