@@ -98,3 +98,14 @@ def test_a_fall_is_recorded_with_its_reason_and_the_urdf_meshes(tmp_path):
     printed = _printed(path)
     assert "/events/fall" in printed and "Mesh3D" in printed
     assert "/world/robot/FL_LOWER_LEG" in printed
+
+
+def test_a_run_on_a_terrain_records_its_boxes_and_heightfield_instead_of_the_plane(tmp_path):
+    path = tmp_path / "rough.rrd"
+    assert main(["run", "compass3d-divider", "--steps", "2", "--record", str(path), "--quiet",
+                 "--set", "disturbances.terrain.rms_m=0.001", "--set", "disturbances.terrain.length_m=2",
+                 "--set", "disturbances.terrain.step_height_m=-0.01", "--set", "disturbances.terrain.step_distance_m=4"]) in (0, 1)
+    printed = _printed(path)
+    for entity in ("/world/ground/terrain_flat0", "/world/ground/terrain_rough", "/world/ground/terrain_flat2"):
+        assert entity in printed, f"{entity} missing from the recording"
+    assert "Mesh3D" in printed and "/world/ground - " not in printed  # not the plane

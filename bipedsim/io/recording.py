@@ -4,7 +4,7 @@ Everything is sent in columns after the run (no logging inside the simulation lo
 `sim_time` timeline (seconds of simulation time); per-step quantities also on the `step` timeline.
 Entity layout:
 
-  world/ground                     the ground plane (a thin box tilted by the slope)
+  world/ground[/<geom>]            the ground plane (a thin box tilted by the slope), or a terrain's boxes and heightfield
   world/robot/<body>[/<geom>]      each body's pose; its geoms (primitives and meshes) in the body frame
   world/contact/<leg>_<point>      each contact point's ground-reaction force arrow (the robot's weight
                                    draws as FORCE_ARROW_LENGTH_M)
@@ -87,6 +87,8 @@ def _shape(m: mujoco.MjModel, g: int):
         vertices = m.mesh_vert[m.mesh_vertadr[mesh]: m.mesh_vertadr[mesh] + m.mesh_vertnum[mesh]]
         faces = m.mesh_face[m.mesh_faceadr[mesh]: m.mesh_faceadr[mesh] + m.mesh_facenum[mesh]]
         return rr.Mesh3D(vertex_positions=vertices, triangle_indices=faces, albedo_factor=color)
+    if kind == _GEOM.mjGEOM_HFIELD:
+        return _heightfield_mesh(m, int(m.geom_dataid[g]), color)
     return None
 
 
@@ -109,10 +111,7 @@ def _scalars(rec: rr.RecordingStream, path: str, times: np.ndarray, values: np.n
 
 def _log_robot(rec: rr.RecordingStream, m: mujoco.MjModel, times: np.ndarray, kin: Kinematics) -> None:
     """The ground, the robot's geometry and its body poses over time."""
-    floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM)
-    rec.log("world/ground", rr.Boxes3D(half_sizes=[GROUND_HALF_SIZE], centers=[[0, 0, -GROUND_HALF_SIZE[2]]],
-                                       quaternions=[_xyzw(m.geom_quat[floor])], colors=[[90, 110, 130]],
-                                       fill_mode="solid"), static=True)
+    _log_ground(rec, m)
     time_column = [rr.TimeColumn(TIMELINE, duration=times)]
     for body in range(1, m.nbody):
         body_path = f"world/robot/{mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, body)}"
@@ -131,6 +130,58 @@ def _log_robot(rec: rr.RecordingStream, m: mujoco.MjModel, times: np.ndarray, ki
     rec.send_columns("world/com_ground", indexes=time_column,
                      columns=rr.Points3D.columns(positions=kin.com - np.outer(kin.com @ normal, normal)))
     rec.log("world/com_ground", rr.Points3D.from_fields(radii=[0.015], colors=[[160, 110, 20]]), static=True)
+
+
+def _log_ground(rec: rr.RecordingStream, m: mujoco.MjModel) -> None:
+    """The ground: the floor plane, GROUND_HALF_SIZE of it; or, on a terrain (the floor's contact off),
+    the world's colliding geoms instead, its boxes cut to GROUND_HALF_SIZE along the walk and across it."""
+    floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM)
+    color = [[90, 110, 130]]
+    terrain = [g for g in np.flatnonzero(m.geom_bodyid == 0) if g != floor and m.geom_contype[g]]
+    if m.geom_contype[floor] or not terrain:
+        rec.log("world/ground", rr.Boxes3D(half_sizes=[GROUND_HALF_SIZE], centers=[[0, 0, -GROUND_HALF_SIZE[2]]],
+                                           quaternions=[_xyzw(m.geom_quat[floor])], colors=color,
+                                           fill_mode="solid"), static=True)
+        return
+    for g in terrain:
+        path = f"world/ground/{mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f'geom{g}'}"
+        rotation = np.zeros(9)
+        mujoco.mju_quat2Mat(rotation, m.geom_quat[g])
+        along = rotation.reshape(3, 3)[:, 0]  # a terrain geom's x axis: the walking direction
+        centre = m.geom_pos[g].copy()
+        if m.geom_type[g] == _GEOM.mjGEOM_BOX:
+            s, size = float(centre @ along), m.geom_size[g]
+            low, high = max(s - size[0], -GROUND_HALF_SIZE[0]), min(s + size[0], GROUND_HALF_SIZE[0])
+            if high <= low:
+                continue
+            centre += (0.5 * (low + high) - s) * along
+            shape = rr.Boxes3D(half_sizes=[[0.5 * (high - low), min(size[1], GROUND_HALF_SIZE[1]), size[2]]],
+                               colors=color, fill_mode="solid")
+        else:
+            shape = _shape(m, g)
+        rec.log(path, rr.Transform3D(translation=centre, quaternion=_xyzw(m.geom_quat[g])), static=True)
+        rec.log(path, shape, static=True)
+
+
+HEIGHTFIELD_VERTICES = 200_000
+"""Most vertices of a heightfield's mesh in a recording: a finer grid is drawn at every k-th node."""
+
+
+def _heightfield_mesh(m: mujoco.MjModel, field: int, color: np.ndarray) -> rr.Mesh3D:
+    """A heightfield as a triangle mesh in its geom's frame, on MuJoCo's triangles (each cell split
+    along its diagonal from (x, y) to (x + dx, y + dy))."""
+    rows, cols = int(m.hfield_nrow[field]), int(m.hfield_ncol[field])
+    heights = m.hfield_data[m.hfield_adr[field]: m.hfield_adr[field] + rows * cols].reshape(rows, cols)
+    stride = max(1, int(np.ceil(np.sqrt(rows * cols / HEIGHTFIELD_VERTICES))))
+    r_index, c_index = np.unique(np.r_[np.arange(0, rows, stride), rows - 1]), np.unique(np.r_[np.arange(0, cols, stride), cols - 1])
+    x_half, y_half, top, _ = m.hfield_size[field]
+    x, y = np.meshgrid(np.linspace(-x_half, x_half, cols)[c_index], np.linspace(-y_half, y_half, rows)[r_index])
+    vertices = np.column_stack([x.ravel(), y.ravel(), top * heights[np.ix_(r_index, c_index)].ravel()])
+    n_c = len(c_index)
+    corner = (np.arange(len(r_index) - 1)[:, None] * n_c + np.arange(n_c - 1)[None, :]).ravel()
+    triangles = np.concatenate([np.column_stack([corner, corner + 1, corner + n_c + 1]),
+                                np.column_stack([corner, corner + n_c + 1, corner + n_c])])
+    return rr.Mesh3D(vertex_positions=vertices, triangle_indices=triangles, albedo_factor=color)
 
 
 def _ground_normal(m: mujoco.MjModel) -> np.ndarray:
