@@ -44,7 +44,8 @@ class Setup:
         s = self.scenario
         ground = replace(self.ground, terrain=s.terrain) if disturbed else self.ground
         return Simulation(self.robot, ground, self.controller, control_period=s.control_period_s,
-                          timestep=s.timestep_s, stop=StopRules(s.min_hip_height_m, s.max_step_duration_s, s.max_torso_tilt_rad),
+                          timestep=s.timestep_s, stop=StopRules(s.min_hip_height_m, s.max_step_duration_s, s.max_torso_tilt_rad,
+                                                             s.max_torque_Nm or math.inf),
                           align_impacts=s.align_impacts, section=s.section or None,
                           disturbances=s.disturbances if disturbed else Disturbances())
 

@@ -72,6 +72,9 @@ SCHEMA = {
                                      doc="the walker has stalled when a step lasts longer than this"),
         "max_torso_tilt_rad": Field(float, default=1.0, positive=True,
                                     doc="the walker has fallen when its torso tilts more than this (robots with a torso)"),
+        "max_torque_Nm": Field(float, default=0.0, minimum=0.0,
+                               doc="the run ends when the controller asks any actuator for more than this, N m "
+                                   "(0: no limit)"),
     },
     "analysis": {
         "section": Field(str, default="", doc="domain whose guard is the Poincare section on both engines "
@@ -183,6 +186,7 @@ class Scenario:
     min_hip_height_m: float
     max_step_duration_s: float
     max_torso_tilt_rad: float
+    max_torque_Nm: float
     tolerance: float
     window: int
     section: str
@@ -309,6 +313,7 @@ def load_scenario(name: str, overrides: list[str] | None = None) -> Scenario:
         min_hip_height_m=values["stop"]["min_hip_height_m"],
         max_step_duration_s=values["stop"]["max_step_duration_s"],
         max_torso_tilt_rad=values["stop"]["max_torso_tilt_rad"],
+        max_torque_Nm=values["stop"]["max_torque_Nm"],
         tolerance=values["convergence"]["tolerance"],
         window=values["convergence"]["window"],
         section=_section(values["analysis"]["section"], robot, source),

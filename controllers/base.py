@@ -49,13 +49,23 @@ NUMERICAL_FAILURES = (ControllerError, np.linalg.LinAlgError, FloatingPointError
 Any other exception is a bug and propagates."""
 
 
-def non_finite_torque(robot: Robot, u: np.ndarray, stance: str) -> str:
-    """A fall's reason for torques u (relabeled, physical stance leg `stance`) whose u.u is not finite:
-    the physical actuators at fault, by name, with their torques."""
+def _physical_torques(robot: Robot, u: np.ndarray, stance: str, at_fault) -> str:
+    """'name = value N m' of the physical actuators whose torques in u (relabeled, physical stance leg
+    `stance`) are `at_fault`."""
     physical = robot.mirror.u(u) if stance == "right" else u
     names = robot.actuator_limits()  # keyed by actuator name, in actuator order
-    bad = [f"{name} = {x:g} N m" for name, x in zip(names, physical) if not math.isfinite(x * x)]
-    return f"non-finite torque from the controller: {', '.join(bad)}"
+    return ", ".join(f"{name} = {x:g} N m" for name, x in zip(names, physical) if at_fault(x))
+
+
+def non_finite_torque(robot: Robot, u: np.ndarray, stance: str) -> str:
+    """A fall's reason for torques u whose u.u is not finite: the actuators at fault, by name."""
+    return f"non-finite torque from the controller: {_physical_torques(robot, u, stance, lambda x: not math.isfinite(x * x))}"
+
+
+def excessive_torque(robot: Robot, u: np.ndarray, stance: str, limit: float) -> str:
+    """A fall's reason for torques u beyond the scenario's stop limit: the actuators at fault, by name."""
+    return (f"the controller asked for {_physical_torques(robot, u, stance, lambda x: abs(x) > limit)}, beyond "
+            f"stop.max_torque_Nm = {limit:g}")
 
 
 DAMPED_JOINT_PARAMETERS: Schema = {

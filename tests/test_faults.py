@@ -52,12 +52,13 @@ def _inject(monkeypatch, cls, fault, tick: int = TICK) -> list:
     return struck
 
 
-def _run(tmp_path, monkeypatch, scenario: str, steps: int = 5) -> tuple[int, dict]:
-    """`bipedsim run SCENARIO --steps N --json F --record R` in this process: (exit status, the JSON);
-    the recording must pass `rerun rrd verify` and log the fall."""
+def _run(tmp_path, monkeypatch, scenario: str, steps: int = 5, overrides: tuple[str, ...] = ()) -> tuple[int, dict]:
+    """`bipedsim run SCENARIO --steps N --json F --record R [--set ...]` in this process: (exit status,
+    the JSON); the recording must pass `rerun rrd verify` and log the fall."""
     monkeypatch.chdir(tmp_path)  # MuJoCo logs its warnings to MUJOCO_LOG.TXT in the working directory
     out, record = tmp_path / "run.json", tmp_path / "run.rrd"
-    status = main(["run", scenario, "--steps", str(steps), "--json", str(out), "--record", str(record), "--quiet"])
+    status = main(["run", scenario, "--steps", str(steps), "--json", str(out), "--record", str(record), "--quiet",
+                   *[arg for o in overrides for arg in ("--set", o)]])
     summary = json.loads(out.read_text())
     assert "/events/fall" in _printed(record)
     return status, summary
@@ -215,3 +216,11 @@ def test_ctrl_c_ends_a_run_and_writes_both_files(tmp_path):
     assert 3 <= summary["steps_completed"] == len(summary["steps"]) < 300
     assert summary["fall_time_s"] >= summary["steps"][-1]["time_s"]
     assert "/events/fall" in _printed(record)
+
+
+def test_a_controller_asking_beyond_the_stop_torque_ends_the_run_naming_the_actuators(tmp_path, monkeypatch):
+    struck = _inject(monkeypatch, SymmetryController, lambda self, x, torques: torques(self, x) + 500.0)
+    status, summary = _run(tmp_path, monkeypatch, "compass-symmetry-flat", 3, ("stop.max_torque_Nm=50",))
+    assert status == 1 and struck
+    _fell_at(summary, struck[0])
+    assert "the controller asked for" in summary["fall_reason"] and "beyond stop.max_torque_Nm = 50" in summary["fall_reason"]

@@ -79,7 +79,7 @@ from bipedsim.model.domains import LEGS, Domain, other_leg
 from bipedsim.model.robot import Robot
 from bipedsim.model.sources import FLOOR_GEOM
 from bipedsim.model.terrain import BEHIND_M, FLAT_REACH_M, Ground
-from controllers.base import NUMERICAL_FAILURES, ControlInput, Controller, non_finite_torque
+from controllers.base import NUMERICAL_FAILURES, ControlInput, Controller, excessive_torque, non_finite_torque
 
 ONSET_PENETRATION = 1e-9
 """Depth (m) of the landing foot in the floor at the end of the aligned impact step: so small that
@@ -375,6 +375,7 @@ class Simulation:
         peak_u = np.zeros(robot.nu)  # running max of |u| over the step
         last_swing_height = math.inf
         stop = self.stop
+        max_torque_squared = stop.max_torque ** 2
         terrain = self._terrain
         torso = self.ids.torso_site
         found_before = sensordata[found_adr] > 0
@@ -395,8 +396,12 @@ class Simulation:
                 u = controller.torques(ControlInput(t, q_seen, v_seen, stance, len(records), t - step.start_time, domain))
             except NUMERICAL_FAILURES as exc:
                 return records, events, self._controller_fall(f"controller failed: {exc}", t, step.start_time)
-            if not math.isfinite(u.dot(u)):  # a NaN or infinite torque never reaches MuJoCo
+            u_squared = u.dot(u)
+            if not math.isfinite(u_squared):  # a NaN or infinite torque never reaches MuJoCo
                 return records, events, self._controller_fall(non_finite_torque(robot, u, stance), t, step.start_time)
+            if u_squared > max_torque_squared and np.abs(u).max() > stop.max_torque:
+                return records, events, self._controller_fall(excessive_torque(robot, u, stance, stop.max_torque), t,
+                                                              step.start_time)
             ctrl[:] = mirror_u(u) if stance == "right" else u
             if push_from <= t < push_until:  # held over the control period, like the torques
                 if not d.xfrc_applied[self._push_body].any():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -21,11 +22,15 @@ class StopRules:
         max_step_duration: a step longer than this is a stall, s.
         max_torso_tilt: angle between the torso's z axis and the ground normal beyond which the walker
             has fallen, rad (robots with a torso site only).
+        max_torque: a controller torque (or force) beyond this on any actuator ends the run, N m (inf:
+            none): a controller far outside its domain throws an unlimited robot about long before
+            MuJoCo's integrator gives up.
     """
 
     min_hip_height: float = 0.5
     max_step_duration: float = 3.0
     max_torso_tilt: float = 1.0
+    max_torque: float = math.inf
 
 
 @dataclass(frozen=True)
