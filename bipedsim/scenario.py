@@ -33,11 +33,15 @@ from bipedsim.schema import Field, validate
 from controllers import CONTROLLERS
 
 SECTIONS = ("pre_impact", "post_impact")
+MAX_STEPS = 10**6
+"""Most steps a scenario may count (a walk, a push's step, a convergence window): more would run for weeks."""
+MIN_TIMESTEP_S = 1e-6
+"""Shortest MuJoCo timestep and control period a scenario may set, s: a shorter one would never finish."""
 
 SCHEMA = {
     "description": Field(str, doc="one line shown by `bipedsim list`"),
     "robot": Field(str, choices=available_robots, doc="model folder in models/"),
-    "steps": Field(int, positive=True, doc="number of steps to walk"),
+    "steps": Field(int, positive=True, maximum=MAX_STEPS, doc="number of steps to walk"),
     "scene": {
         "slope_deg": Field(float, default=0.0, minimum=-30.0, maximum=30.0,
                            doc="ground slope in degrees, positive = downhill in the walking direction"),
@@ -57,10 +61,10 @@ SCHEMA = {
                            "ground's normal (the state on level ground turned with the ground)"),
     },
     "sim": {
-        "control_period_s": Field(float, default=0.001, positive=True,
+        "control_period_s": Field(float, default=0.001, minimum=MIN_TIMESTEP_S, maximum=1.0,
                                   doc="controller period in s, a whole multiple of the MuJoCo timestep"),
-        "timestep_s": Field(float, default=0.0, minimum=0.0,
-                            doc="MuJoCo timestep in s; 0 keeps the model's own"),
+        "timestep_s": Field(float, default=0.0, minimum=0.0, maximum=0.1,
+                            doc="MuJoCo timestep in s (0 keeps the model's own; else at least MIN_TIMESTEP_S)"),
         "align_impacts": Field(bool, default=True,
                                doc="retake the MuJoCo step in which a foot lands so that contact starts "
                                    "at a fixed depth (bipedsim.engines.mujoco.loop)"),
@@ -91,7 +95,7 @@ SCHEMA = {
             "force_N": Field(float, default=0.0, minimum=0.0,
                              doc="force of a horizontal push held for duration_s, N (0: from impulse_Ns)"),
             "duration_s": Field(float, default=0.05, positive=True, doc="how long the push acts, s"),
-            "step": Field(int, default=100, minimum=1, doc="the step the push acts in (from 1)"),
+            "step": Field(int, default=100, minimum=1, maximum=MAX_STEPS, doc="the step the push acts in (from 1)"),
             "phase": Field(float, default=0.5, minimum=0.0, maximum=1.0,
                            doc="when it starts: the fraction of the step before's period after the step's "
                                "footstrike (0.5: mid-stance)"),
@@ -159,7 +163,8 @@ SCHEMA = {
     "convergence": {
         "tolerance": Field(float, default=1e-3, positive=True,
                            doc="step-to-step change of the pre-impact state (max norm) counted as converged"),
-        "window": Field(int, default=50, positive=True, doc="number of final steps that must be converged"),
+        "window": Field(int, default=50, positive=True, maximum=MAX_STEPS,
+                        doc="number of final steps that must be converged"),
     },
 }
 
@@ -288,6 +293,9 @@ def load_scenario(name: str, overrides: list[str] | None = None) -> Scenario:
         if key not in coordinates:
             raise InputError(f"{source}: key 'initial_state.coordinates.{key}': missing "
                              f"(robot '{robot.name}' needs {', '.join(expected)})")
+    if 0 < values["sim"]["timestep_s"] < MIN_TIMESTEP_S:
+        raise InputError(f"{source}: key 'sim.timestep_s': expected 0 (the model's) or at least {MIN_TIMESTEP_S:g} s; "
+                         f"got {values['sim']['timestep_s']:g} s")
     timestep = values["sim"]["timestep_s"] or float(robot.mj_model.opt.timestep)
     period = values["sim"]["control_period_s"]
     try:

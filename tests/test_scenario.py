@@ -291,3 +291,14 @@ def test_an_override_through_a_value_names_the_dotted_key(tmp_path):
         load_scenario(write(tmp_path, VALID), [text])
     assert str(error.value) == (f"--set {text!r}: key 'initial_state.coordinates.theta_stance' is not a table, so "
                                 "it has no key 'x'")
+
+
+@pytest.mark.parametrize("override, message", [
+    ("sim.timestep_s=1e-300", "key 'sim.timestep_s': expected 0 (the model's) or at least 1e-06 s; got 1e-300 s"),
+    ("sim.control_period_s=1e-300", "key 'sim.control_period_s'"),
+    ("steps=18446744073709551617", "key 'steps'"),
+    ("disturbances.push.step=18446744073709551617", "key 'disturbances.push.step'"),
+])
+def test_values_that_would_never_finish_are_input_errors(override, message):
+    with pytest.raises(InputError, match=re.escape(message)):
+        load_scenario("compass-passive-slope", [override])
