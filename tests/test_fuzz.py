@@ -392,8 +392,9 @@ def effective(doc: dict, key: str, default: float) -> float:
     return value if finite_number(value) and value > 0 else default
 
 
-def mutate_timing(draw, doc: dict, base: Base) -> str | None:
-    """A control period that is no whole multiple of the timestep (the loader names the period)."""
+def mutate_timing(draw, doc: dict, base: Base) -> str | tuple[str, ...] | None:
+    """A control period that is no whole multiple of the timestep (the loader names the period), or a
+    timestep out of range (it names either)."""
     period = effective(doc, "sim.control_period_s", 0.001)
     timestep = effective(doc, "sim.timestep_s", base.timestep)
     how = draw(st.sampled_from(["fraction", "longer", "subnormal"]))
@@ -406,7 +407,7 @@ def mutate_timing(draw, doc: dict, base: Base) -> str | None:
     else:  # so short that period / timestep is no float
         value = draw(st.floats(5e-324, 1e-315))
         assume(period / value == math.inf)
-    return "sim.control_period_s" if set_path(doc, ["sim", "timestep_s"], value) else None
+    return ("sim.control_period_s", "sim.timestep_s") if set_path(doc, ["sim", "timestep_s"], value) else None
 
 
 MUTATIONS = (mutate_unknown_key, mutate_missing, mutate_value, mutate_table, mutate_number, mutate_name,
@@ -455,8 +456,8 @@ def malformed_files(draw) -> Case:
     doc, keys = copy.deepcopy(base.raw), []
     for _ in range(draw(st.integers(1, 3))):
         key = draw(st.sampled_from(MUTATIONS))(draw, doc, base)
-        if key is not None:
-            keys.append(key)
+        if key is not None:  # a key, or keys of which the loader may name either
+            keys.extend(key if isinstance(key, tuple) else (key,))
     assume(keys)
     return Case(base, doc, [], tuple(keys))
 
