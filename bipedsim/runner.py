@@ -42,7 +42,7 @@ class Setup:
     def simulation(self, disturbed: bool = False) -> Simulation:
         """The MuJoCo loop; with the scenario's disturbances when `disturbed` (a run, not an analysis)."""
         s = self.scenario
-        ground = replace(self.ground, terrain=s.terrain) if disturbed else self.ground
+        ground = replace(self.ground, terrain=s.disturbances.terrain) if disturbed else self.ground
         return Simulation(self.robot, ground, self.controller, control_period=s.control_period_s,
                           timestep=s.timestep_s, stop=StopRules(s.min_hip_height_m, s.max_step_duration_s, s.max_torso_tilt_rad,
                                                              s.max_torque_Nm or math.inf),
@@ -53,12 +53,12 @@ class Setup:
         """The rigid model; when `disturbed` (a walk, not an analysis), on the scenario's step up or down
         (the one disturbance it expresses: a rough heightfield is an input error here)."""
         s = self.scenario
-        ground = self.ground
-        if disturbed and s.terrain is not None:
-            if s.terrain.rms_m:
+        ground, terrain = self.ground, s.disturbances.terrain
+        if disturbed and terrain is not None:
+            if terrain.rms_m:
                 raise InputError(f"{s.source}: key 'disturbances.terrain.rms_m': the hybrid (rigid) model walks on "
                                  "a plane or a step, not on rough ground; expected 0 for a hybrid walk")
-            ground = replace(ground, terrain=s.terrain)
+            ground = replace(ground, terrain=terrain)
         return HybridModel(self.robot, ground, self.controller, max_step_duration=s.max_step_duration_s,
                            min_hip_height=s.min_hip_height_m, section=s.section or None, tolerance=tolerance)
 
@@ -100,8 +100,7 @@ class RunReport:
             "robot": s.robot,
             "controller": s.controller,
             "slope_deg": s.slope_deg,
-            "disturbances": {k: v for k, v in dataclasses.asdict(s.disturbances).items() if v is not None}
-            | ({"terrain": dataclasses.asdict(s.terrain)} if s.terrain is not None else {}),
+            "disturbances": {k: v for k, v in dataclasses.asdict(s.disturbances).items() if v is not None},
             "steps_requested": self.steps_requested,
             "steps_completed": len(steps),
             "fell": self.result.fell,

@@ -199,7 +199,6 @@ class Scenario:
     hybrid_agreement: float
     eigenvalue_agreement: float
     disturbances: Disturbances = Disturbances()
-    terrain: Terrain | None = None
 
 
 def scenario_path(name: str) -> Path:
@@ -330,7 +329,6 @@ def load_scenario(name: str, overrides: list[str] | None = None) -> Scenario:
         hybrid_agreement=values["checks"]["hybrid_agreement"],
         eigenvalue_agreement=values["checks"]["eigenvalue_agreement"],
         disturbances=_disturbances(values["disturbances"], period, robot, source),
-        terrain=_terrain(values["disturbances"]["terrain"], source),
     )
 
 
@@ -371,6 +369,7 @@ def _disturbances(values: dict, control_period: float, robot: Robot, source: str
         actuation=Actuation(actuators["lag_s"], actuators["torque_limit_Nm"])
         if actuators["lag_s"] or actuators["torque_limit_Nm"] else None,
         sensing=Sensing(*noises, int(round(delay)), sensors["seed"]) if any(noises) or round(delay) else None,
+        terrain=_terrain(values["terrain"], source),
     )
 
 

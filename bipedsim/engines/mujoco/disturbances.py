@@ -1,5 +1,6 @@
 """Disturbances the MuJoCo loop applies to a walk: a push, a simulated body that differs from the
-controller's model, lagging and limited actuators, noisy and delayed state measurements.
+controller's model, lagging and limited actuators, noisy and delayed state measurements, and (through
+the ground) rough ground and steps.
 
 A push is a force pulse of constant magnitude on one body (through `mjData.xfrc_applied`, at the
 body's centre of mass), given as an impulse in N s over a duration, or as a force in N over it. It
@@ -14,6 +15,8 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+
+from bipedsim.model.terrain import Terrain
 
 TARGETS = ("hip", "torso")
 """Where a push may act: the body of the robot's hip site or of its torso site."""
@@ -175,9 +178,11 @@ class Observer:
 
 @dataclass(frozen=True)
 class Disturbances:
-    """Everything a disturbed run changes from the scenario's nominal walk (each None: not changed)."""
+    """Everything a disturbed run changes from the scenario's nominal walk (each None: not changed).
+    The terrain acts through the `Ground` the engines get (`Ground.terrain`)."""
 
     push: Push | None = None
     mismatch: Mismatch | None = None
     actuation: Actuation | None = None
     sensing: Sensing | None = None
+    terrain: Terrain | None = None
