@@ -624,11 +624,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help="the step (counted in steps from 1) a disturbance that is not from the start acts in (default: 100)")
     stress.add_argument("--steps", type=int, help="steps of each run (default: --at-step + 50)")
     stress.add_argument("--bisections", type=int, default=4,
-                        help="bisection steps of the largest survived impulse between the last survived and "
+                        help="bisection steps of the largest survived magnitude between the last survived and "
                              "the first failed value (default: 4)")
     stress.add_argument("--workers", type=int, help="processes running the walks (default: one per core)")
     scenario_overrides(stress)
-    stress.add_argument("--json", metavar="FILE", help="write the rows (impulses N s) and the largest survived as JSON")
+    stress.add_argument("--json", metavar="FILE", help="write the rows (magnitudes in the kind's unit) and the largest survived as JSON")
     quiet(stress)
     stress.set_defaults(func=cmd_stress)
 

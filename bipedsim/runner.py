@@ -373,7 +373,8 @@ STRESS_KINDS = {
     "push_lateral": StressKind("a push to the walker's left", "N s", _push(90.0)),
     "mass_up": StressKind("the disturbances.mismatch target body heavier (mass and inertia) by this fraction, "
                           "the controller's model unchanged", "", _mass(+1), from_start=True),
-    "mass_down": StressKind("... lighter by this fraction", "", _mass(-1), from_start=True, largest=1.0),
+    "mass_down": StressKind("the disturbances.mismatch target body lighter (mass and inertia) by this fraction, "
+                            "the controller's model unchanged", "", _mass(-1), from_start=True, largest=1.0),
     "terrain_rms": StressKind(f"a rough patch of this RMS height, {PATCH_STEPS} steps long, at the scenario's "
                               "disturbances.terrain correlation length and seed", "m",
                               lambda rms, at: [f"disturbances.terrain.rms_m={rms!r}",
