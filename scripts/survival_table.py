@@ -29,7 +29,7 @@ VALUES = {
     "push_forward": [2, 5, 10, 20, 40, 80, 160],
     "push_backward": [2, 5, 10, 20, 40, 80, 160],
     "push_lateral": [2, 5, 10, 20, 40, 80, 160],
-    "mass_up": [0.05, 0.1, 0.2, 0.4, 0.8, 1.6],
+    "mass_up": [0.05, 0.1, 0.2, 0.4, 0.8, 1.6, 3.2, 6.4],
     "mass_down": [0.05, 0.1, 0.2, 0.4, 0.8],
     "terrain_rms": [0.0005, 0.001, 0.002, 0.005, 0.01, 0.02],
     "step_down": [0.002, 0.005, 0.01, 0.02, 0.05, 0.1],
@@ -59,12 +59,24 @@ def _half(out: Path, name: str, kind: str, largest: float | None, workers: int) 
 
 
 def _cell(result: dict) -> str:
+    """The largest survived and the first failed value; * when a larger value than a failed one survived
+    (survival not monotonic in the magnitude: the bisection found one edge of several)."""
     largest, failed = result["largest_survived"], result["first_failed"]
+    tried = result["rows"] + result["bisection"]
+    mark = "*" if any(r["survived"] and r["value"] > failed for r in tried) and failed is not None else ""
     if largest is None:
-        return f"none (first failed {failed:g})"
+        return f"none (first failed {failed:g}){mark}"
     if failed is None:
         return f"≥ {largest:g} (none failed)"
-    return f"{largest:.4g} ({failed:.4g} fails)"
+    return f"{largest:.4g} ({failed:.4g} fails){mark}"
+
+
+def _walked(result: dict) -> str:
+    """The largest value walked without a fall, and the smallest that fell."""
+    tried = sorted(result["rows"] + result["bisection"], key=lambda r: r["value"])
+    fell = [r["value"] for r in tried if r["fell"]]
+    walked = [r["value"] for r in tried if not r["fell"] and (not fell or r["value"] < min(fell))]
+    return f"{max(walked, default=0):.4g}" + (f" ({min(fell):.4g} falls)" if fell else " (none fell)")
 
 
 def main() -> None:
@@ -81,6 +93,12 @@ def main() -> None:
     print("|---" * (len(VALUES) + 1) + "|")
     for n in names:
         print(f"| {n} | " + " | ".join(_cell(results[n, k]) for k in VALUES) + " |")
+    print("\n\\* a value above the first failed one survived: survival is not monotonic there.\n")
+    print("Largest value walked without a fall (reconverged or not), the smallest that fell:\n")
+    print("| scenario | " + " | ".join(VALUES) + " |")
+    print("|---" * (len(VALUES) + 1) + "|")
+    for n in names:
+        print(f"| {n} | " + " | ".join(_walked(results[n, k]) for k in VALUES) + " |")
     pushes = [k for k in VALUES if k.startswith("push")]
     print("\nSteps to reconverge after a push of half the largest survived:\n")
     print("| scenario | " + " | ".join(pushes) + " |")
