@@ -214,10 +214,10 @@ def test_a_file_that_cannot_be_read_is_named(tmp_path, monkeypatch):
 
 
 def test_a_timestep_too_short_for_any_ratio_is_named(tmp_path):
-    """0.001 s / 5e-324 s is no float: rounding it was an OverflowError."""
+    """0.001 s / 5e-324 s is no float: rounding it was an OverflowError; such a timestep is out of range."""
     path = write(tmp_path, VALID.replace("[scene]", "[sim]\ntimestep_s = 5e-324\n[scene]"))
-    with pytest.raises(InputError, match=re.escape(f"{path}: key 'sim.control_period_s': expected a whole multiple "
-                                                   "of the MuJoCo timestep 4.94066e-324 s, got 0.001 s")):
+    with pytest.raises(InputError, match=re.escape(f"{path}: key 'sim.timestep_s': expected 0 (the model's) or at "
+                                                   "least 1e-06 s; got 4.94066e-324 s")):
         load_scenario(path)
 
 
