@@ -232,18 +232,68 @@ def _engine_path(path: str, engine: str, engines: tuple[str, ...]) -> Path:
     return p if len(engines) == 1 else p.with_name(f"{p.stem}-{engine}{p.suffix}")
 
 
+def _eigenvalue_text(w: list[float]) -> str:
+    re, im = w
+    return f"{re:.4f}" if abs(im) < 5e-5 else f"{re:.4f}{im:+.4f}i"
+
+
+def _continuation(args, engines: tuple[str, ...]) -> int:
+    """`analyze --continue KEY FROM TO N`: the period-one branch along KEY, a table per engine."""
+    from bipedsim import runner
+
+    key, lo, hi, n = args.continue_
+    try:
+        lo, hi, n = float(lo), float(hi), int(n)
+    except ValueError:
+        raise InputError(f"--continue {key} {lo} {hi} {n}: expected KEY FROM TO N with numbers FROM, TO and "
+                         "a whole number N") from None
+    if n < 2 or lo == hi:
+        raise InputError(f"--continue: expected N >= 2 values between two different ends; got N = {n} from {lo:g} to {hi:g}")
+    if args.record:
+        raise InputError("--record draws one fixed point; it cannot be combined with --continue")
+    load_scenario(args.scenario, args.set + [f"{key}={lo!r}"])  # an unknown or ill-typed key fails here
+    values = [float(x) for x in np.linspace(lo, hi, n)]
+    results = {}
+    for engine in engines:
+        with _bar(args, None, "map", f"{engine}: continuation in {key}") as bar:
+            rows = runner.continuation(args.scenario, key, values, engine, args.set, progress=bar.update)
+        results[engine] = {"rows": rows, "bifurcations": runner.bifurcations(rows)}
+    _write_json(args.json, {"scenario": args.scenario, "key": key, **(
+        {"engine": engines[0], **results[engines[0]]} if len(engines) == 1 else results)})
+    for engine in engines:
+        rows = results[engine]["rows"]
+        names = next((list(r["fixed_point"]) for r in rows if "fixed_point" in r), [])
+        print(f"{args.scenario} ({engine}): period-one branch along {key}")
+        header = [f"{key:>14s}"] + [f"{c:>14s}" for c in names] + [f"{'max |eigenvalue|':>17s}", "  largest eigenvalue", "  stable"]
+        print("  " + "".join(header))
+        for r in rows:
+            if "error" in r:
+                print(f"  {r['value']:14.6g}  no fixed point: {r['error']}")
+                continue
+            cells = [f"{r['value']:14.6g}"] + [f"{x:14.6f}" for x in r["fixed_point"].values()]
+            cells += [f"{r['max_abs_eigenvalue']:17.4f}", f"{_eigenvalue_text(r['eigenvalues'][0]):>20s}", f"  {str(r['stable']):>6s}"]
+            print("  " + "".join(cells))
+        for b in results[engine]["bifurcations"]:
+            lo_b, hi_b = b["between"]
+            print(f"  between {key} = {lo_b:g} and {hi_b:g} (|eigenvalue| = 1 at about {b['estimate']:.4g}) the orbit "
+                  f"{b['change']}: {b['kind']}, eigenvalue {_eigenvalue_text(b['eigenvalue'])} on the unstable side")
+    return 0 if all("error" not in r for e in engines for r in results[e]["rows"]) else 1
+
+
 def cmd_analyze(args) -> int:
     from bipedsim import runner
 
-    scenario = load_scenario(args.scenario, args.set)
-    _writable("--json", args.json)
     engines = ("hybrid", "mujoco") if args.engine == "both" else (args.engine,)
+    _writable("--json", args.json)
+    if args.continue_:
+        return _continuation(args, engines)
+    scenario = load_scenario(args.scenario, args.set)
     for engine in engines:
         _writable("--record", args.record and str(_engine_path(args.record, engine, engines)))
     results = {}
     for engine in engines:
         try:
-            with _bar(args, None, "map", f"{engine}: warm-up and return maps") as bar:
+            with _bar(args, None, "map", f"{engine}: return maps") as bar:
                 analysis = runner.analyze(scenario, engine, progress=bar.update)
         except FixedPointError as exc:
             print(f"{scenario.name} ({engine}): no fixed point: {exc}", file=sys.stderr)
@@ -563,6 +613,11 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.add_argument("--record", metavar="FILE.rrd", help="write one step of the orbit through the fixed point "
                          "and the eigenvalues against the unit circle to FILE.rrd (with --engine both: FILE-hybrid.rrd "
                          "and FILE-mujoco.rrd)")
+    analyze.add_argument("--continue", dest="continue_", nargs=4, metavar=("KEY", "FROM", "TO", "N"),
+                         help="follow the fixed point along the dotted scenario key KEY over N values from FROM to "
+                              "TO (in the key's unit), each Newton solve started from the last two fixed points; "
+                              "prints and writes (--json) the parameter, fixed point, eigenvalues and stability, and "
+                              "where the branch changes stability (period doubling, fold, Neimark-Sacker)")
     analyze.set_defaults(func=cmd_analyze)
 
     report = sub.add_parser("report", help="PNG figures of a gait: phase portraits with the fixed point, Poincare "

@@ -23,12 +23,9 @@ from bipedsim.engines.mujoco.records import Event
 from bipedsim.errors import Fall, FixedPointError, InputError
 from bipedsim.model.robot import Robot, load_robot
 from bipedsim.model.terrain import Ground
+from bipedsim.numerics import newton
 from bipedsim.scenario import Scenario, load_scenario
 from controllers import CONTROLLERS, Controller
-
-WARMUP_STEPS = 20
-"""Steps walked from the scenario's initial state, on the analyzed engine, to seed Newton's method."""
-
 
 @dataclass
 class Setup:
@@ -174,6 +171,7 @@ class Analysis:
     post_impact: np.ndarray | None
     period: float
     section: str
+    seeded_by: str
     margins: dict[str, float] | None = None
     violations: list[str] | None = None
 
@@ -193,6 +191,7 @@ class Analysis:
             "stable": fp.max_abs_eigenvalue < 1.0,
             "residual": fp.residual,
             "newton_iterations": fp.iterations,
+            "newton_seed": self.seeded_by,
             "section_domain": self.section,
             "jacobian_step": self.setup.scenario.jacobian_step[self.engine],
             "period_s": self.period,
@@ -206,9 +205,9 @@ class Analysis:
 
 
 def _newton_seed(robot: Robot, x: np.ndarray) -> np.ndarray:
-    """The warm-up's last section state with the neutral coordinates (a free heading) at 0: on flat
-    ground every heading is equivalent; on a slope 0 is downhill, the heading from which a gait turns
-    only at second order, so that the heading is neutral there."""
+    """Section coordinates with the neutral ones (a free heading) at 0: on flat ground every heading is
+    equivalent; on a slope 0 is downhill, the heading from which a gait turns only at second order, so
+    that the heading is neutral there."""
     x = x.copy()
     x[list(robot.neutral_section_index)] = 0.0
     return x
@@ -224,19 +223,76 @@ def difference(a: dict, b: dict) -> dict:
     }
 
 
-def analyze(scenario: Scenario, engine: str, progress: Callable[[], None] | None = None) -> Analysis:
+RESET_CONDITION_LIMIT = 1e4
+"""Largest condition number of the reset's Jacobian at which a post-impact initial state is mapped back
+through it: past this the preimage is meaningless (atrias8-shs's designed start has 3e6, a preimage
+with rates of 700 rad/s) and the state is carried to the section by the flow instead."""
+
+
+def _section_seed(built: Setup, engine: str) -> tuple[np.ndarray, str]:
+    """Newton's starting point on `engine`, the scenario's initial state projected onto the section,
+    and how it was projected (for the analysis summary).
+
+    - A state given on the section (pre-impact, with the footstrike as the section) is used as it is.
+    - A post-impact one is mapped back through the section's reset: the x for which the rigid impact
+      map Delta(x) is the initial state, by Newton's method (no flow: nothing can fall), where Delta is
+      well-conditioned there (RESET_CONDITION_LIMIT).
+    - Otherwise the walker walks on to its first crossing of the section on `engine`: at most one step.
+    - With `analysis.warmup_steps` = n > 0 it walks n steps instead; that helps where the orbit is
+      stable and the initial state far from it, and is never needed to find an unstable orbit.
+
+    Raises:
+        FixedPointError: the walk fell, or crossed no section.
+    """
+    q, v, pre_impact = built.initial_state()
+    robot, n, section = built.robot, built.scenario.warmup_steps, built.scenario.section
+    on_footstrike_section = section in ("", robot.relabeling_domain.name)
+    if n == 0 and pre_impact and on_footstrike_section:
+        return robot.section_coordinates(q, v), "the initial state (on the section)"
+    if n == 0 and not pre_impact and on_footstrike_section:
+        model, x_plus = built.hybrid(), robot.section_coordinates(q, v)
+        try:
+            preimage = newton(lambda x: model.post_impact(x) - x_plus, x_plus, tol=1e-12, step=1e-7, halvings=10,
+                              final_jacobian=True, error=FixedPointError, what="inverting the footstrike's reset")
+            if np.linalg.cond(preimage.jacobian) <= RESET_CONDITION_LIMIT:
+                return preimage.x, "the initial state through the inverse of the footstrike's reset"
+        except FixedPointError:
+            pass  # not invertible there: carried along the flow below
+    n_walk = max(n, 1)
+    what = f"walked {n_walk} step{'s' * (n_walk > 1)} from the initial state"
+    if engine == "hybrid":
+        walker = built.hybrid(WALKING_TOLERANCE)
+        try:
+            if pre_impact:
+                q, v, _ = walker.reset(robot.relabeling_domain, q, v)
+            step = walker.walk(q, v, n_walk)[-1]
+        except Fall as fall:
+            raise FixedPointError(f"the hybrid walker fell as it {what} to seed Newton's method: {fall}") from fall
+        return robot.section_coordinates(step.q_minus, step.v_minus), what
+    sim = built.simulation()
+    walk = sim.run(q, v, n_walk, pre_impact=pre_impact)
+    if walk.fell:
+        raise FixedPointError(f"the MuJoCo walker fell as it {what} to seed Newton's method: {walk.fall_reason}")
+    crossings = [e.state for e in walk.events if e.guard_of == sim.section.name]
+    if not crossings:
+        raise FixedPointError(f"the MuJoCo walker {what} and crossed no guard of the section domain '{sim.section.name}'")
+    return crossings[-1], what
+
+
+def analyze(scenario: Scenario, engine: str, progress: Callable[[], None] | None = None,
+            seed: np.ndarray | None = None) -> Analysis:
     """Find the period-one gait of the scenario on `engine` ('hybrid' or 'mujoco') and linearize it, on
     the guard of the scenario's section domain (`analysis.section`; default: the footstrike).
 
-    Newton's method starts from the section state that the engine reaches in WARMUP_STEPS steps
-    from the scenario's initial state (on the hybrid engine at WALKING_TOLERANCE; Newton at
-    ANALYSIS_TOLERANCE). `progress` is called after each warm-up walk and each return-map evaluation.
+    Newton's method (at ANALYSIS_TOLERANCE on the hybrid engine) starts from `seed` (section
+    coordinates), or else from the scenario's initial state carried to the section
+    (`_section_seed`): it needs no stable walk, and finds unstable orbits. `progress` is called
+    after the walk to the section and after each return-map evaluation.
 
     Raises:
         FixedPointError: Newton's method failed (the message says where and why).
     """
     built = setup(scenario)
-    q, v, pre_impact = built.initial_state()
     robot = built.robot
     tick = progress or (lambda: None)
 
@@ -247,42 +303,83 @@ def analyze(scenario: Scenario, engine: str, progress: Callable[[], None] | None
             return x_next
         return evaluate
 
+    if seed is None:
+        seed, seeded_by = _section_seed(built, engine)
+    else:
+        seeded_by = "given (continuation: the secant through the last fixed points)"
+    x0 = _newton_seed(robot, np.asarray(seed, dtype=float))
+    tick()
     if engine == "hybrid":
-        model, walker = built.hybrid(), built.hybrid(WALKING_TOLERANCE)
-        try:
-            if pre_impact:
-                q, v, _ = model.reset(robot.relabeling_domain, q, v)
-            step = walker.walk(q, v, WARMUP_STEPS)[-1]
-            tick()
-        except Fall as fall:
-            raise FixedPointError(f"the hybrid walker fell during the {WARMUP_STEPS} warm-up steps that "
-                                  f"seed Newton's method: {fall}") from fall
+        model = built.hybrid()
         # A rigid footstrike cannot turn a walker with a free heading that is not turning: the heading
         # is neutral (its eigenvalue 1 is left out).
-        x0 = _newton_seed(robot, robot.section_coordinates(step.q_minus, step.v_minus))
         fp = find_fixed_point(counted(model.return_map), x0, step=scenario.jacobian_step[engine],
                               neutral=robot.neutral_section_index)
         period = model.section_to_section(fp.x)[1]
         gait = model.gait_step(fp.x)
-        return Analysis(engine, built, fp, model.post_impact(fp.x), period, model.section.name,
+        return Analysis(engine, built, fp, model.post_impact(fp.x), period, model.section.name, seeded_by,
                         margins={k: float(m) for k, m in gait.margins.items()},
                         violations=[str(v) for v in gait.violations])
     sim = built.simulation()
-    warmup = sim.run(q, v, WARMUP_STEPS, pre_impact=pre_impact)
-    tick()
-    if warmup.fell:
-        raise FixedPointError(f"the MuJoCo walker fell during the {WARMUP_STEPS} warm-up steps "
-                              f"that seed Newton's method: {warmup.fall_reason}")
-    seed = [e.state for e in warmup.events if e.guard_of == sim.section.name]
-    if not seed:
-        raise FixedPointError(f"the MuJoCo walker's {WARMUP_STEPS} warm-up steps crossed no guard of the "
-                              f"section domain '{sim.section.name}'")
     # No neutral coordinates here: MuJoCo's soft footstrike loads both feet for a moment, and on a slope
     # that turns a walker with a free heading (models/compass3d_divider/README.md).
-    fp = find_fixed_point(counted(sim.return_map), _newton_seed(robot, seed[-1]), tol=1e-9, step=scenario.jacobian_step[engine])
+    fp = find_fixed_point(counted(sim.return_map), x0, tol=1e-9, step=scenario.jacobian_step[engine])
     _, period, result = sim.section_to_section(fp.x)
     post_impact = result.steps[0].post_impact if sim.section.relabel else None
-    return Analysis(engine, built, fp, post_impact, period, sim.section.name)
+    return Analysis(engine, built, fp, post_impact, period, sim.section.name, seeded_by)
+
+
+CONTINUATION_KEYS = ("fixed_point", "eigenvalues", "eigenvalue_magnitudes", "max_abs_eigenvalue", "stable",
+                     "residual", "newton_iterations", "period_s")
+"""What a continuation keeps of each fixed point's analysis summary."""
+
+
+def continuation(name: str, key: str, values: list[float], engine: str, overrides: list[str] | None = None,
+                 progress: Callable[[], None] | None = None) -> list[dict]:
+    """Follow the period-one gait of scenario `name` along the values of the dotted key `key`, on
+    `engine`: one row per value with CONTINUATION_KEYS of its analysis, or its 'error'.
+
+    The first value's Newton starts as `analyze`'s; each next one from the secant through the last two
+    fixed points found (natural-parameter continuation with a linear predictor), so that the branch is
+    followed through the values where it is unstable. `progress` is called as `analyze`'s.
+    """
+    rows: list[dict] = []
+    found: list[tuple[float, np.ndarray]] = []
+    for value in values:
+        scenario = load_scenario(name, list(overrides or []) + [f"{key}={value!r}"])
+        seed = None
+        if len(found) == 1:
+            seed = found[-1][1]
+        elif found:
+            (p0, x0), (p1, x1) = found[-2:]
+            seed = x1 + (x1 - x0) * (value - p1) / (p1 - p0)
+        try:
+            summary = analyze(scenario, engine, progress, seed=seed).summary()
+        except FixedPointError as exc:
+            rows.append({"value": value, "error": str(exc)})
+            continue
+        found.append((value, np.array(list(summary["fixed_point"].values()))))
+        rows.append({"value": value, **{k: summary[k] for k in CONTINUATION_KEYS}})
+    return rows
+
+
+def bifurcations(rows: list[dict]) -> list[dict]:
+    """Where a continuation's branch changes stability between two neighbouring values, and how: the
+    eigenvalue outside the unit circle on the unstable side tells a period doubling (real, through
+    -1), a fold (real, through +1) or a Neimark-Sacker bifurcation (a complex pair). 'estimate' is
+    where the largest eigenvalue magnitude, interpolated linearly between the two, is 1."""
+    found = []
+    for a, b in zip(rows, rows[1:]):
+        if "error" in a or "error" in b or a["stable"] == b["stable"]:
+            continue
+        re, im = (b if a["stable"] else a)["eigenvalues"][0]
+        kind = ("Neimark-Sacker (a complex pair through the unit circle)" if abs(im) > 1e-9 else
+                "period doubling (an eigenvalue through -1)" if re < 0 else "fold (an eigenvalue through +1)")
+        ma, mb = a["max_abs_eigenvalue"], b["max_abs_eigenvalue"]
+        found.append({"between": [a["value"], b["value"]], "change": "loses stability" if a["stable"] else
+                      "gains stability", "kind": kind, "eigenvalue": [re, im],
+                      "estimate": a["value"] + (1.0 - ma) / (mb - ma) * (b["value"] - a["value"])})
+    return found
 
 
 SWEEP_KEYS = ("steps_completed", "fell", "fall_reason", "converged", "poincare_residual", "mean_speed_mps",

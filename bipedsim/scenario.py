@@ -83,6 +83,9 @@ SCHEMA = {
     "analysis": {
         "section": Field(str, default="", doc="domain whose guard is the Poincare section on both engines "
                                               "(empty: the relabeling domain's, the footstrike)"),
+        "warmup_steps": Field(int, default=0, minimum=0, maximum=1000,
+                              doc="steps walked from the initial state before Newton's method starts (0: the "
+                                  "initial state carried to the section, at most one step)"),
         "jacobian_step_hybrid": Field(float, default=1e-6, positive=True,
                                       doc="central-difference step of the hybrid map's Jacobian"),
         "jacobian_step_mujoco": Field(float, default=1e-5, positive=True,
@@ -195,6 +198,7 @@ class Scenario:
     tolerance: float
     window: int
     section: str
+    warmup_steps: int
     jacobian_step: Mapping[str, float]
     hybrid_agreement: float
     eigenvalue_agreement: float
@@ -324,6 +328,7 @@ def load_scenario(name: str, overrides: list[str] | None = None) -> Scenario:
         tolerance=values["convergence"]["tolerance"],
         window=values["convergence"]["window"],
         section=_section(values["analysis"]["section"], robot, source),
+        warmup_steps=values["analysis"]["warmup_steps"],
         jacobian_step={"hybrid": values["analysis"]["jacobian_step_hybrid"],
                        "mujoco": values["analysis"]["jacobian_step_mujoco"]},
         hybrid_agreement=values["checks"]["hybrid_agreement"],

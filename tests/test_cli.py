@@ -131,7 +131,7 @@ def test_a_failed_analysis_writes_its_error_as_json(tmp_path, capsys):
     status = main(["analyze", "compass-passive-slope", "--set", "stop.max_step_duration_s=0.2", "--json", str(out)])
     assert status == 1
     written = json.loads(out.read_text())
-    assert written["engine"] == "hybrid" and "warm-up" in written["error"]
+    assert written["engine"] == "hybrid" and "Newton's method" in written["error"]
     assert "no fixed point" in capsys.readouterr().err
 
 
