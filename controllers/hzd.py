@@ -1,7 +1,10 @@
 """Hybrid zero dynamics: virtual constraints enforced by input-output linearization (tutorial sec. 5).
 
-Outputs y = h0(q) - h_d(theta) - h_c(theta) (eqs. 53, 66): h0 selects the controlled joints, h_d is a
-Bézier polynomial of the phase variable theta = c' q (`controllers.bezier`), and h_c is the deadbeat
+Outputs y = h0(q) - h_d(theta) - h_c(theta) (eqs. 53, 66): h0 is any differentiable function of q with
+its Jacobian (`bipedsim.dynamics.kinematics`: joint angles, or e.g. the swing foot's frontal distance
+from the centre of mass, sec. 5.5), h_d a Bézier polynomial of the phase variable theta (a linear
+combination of joints, or a kinematic function such as the stance leg's sagittal angle, eq. 71;
+`controllers.bezier`), and h_c the deadbeat
 correction of Morris & Grizzle (tutorial sec. 5.3, eq. 62): at each impact it takes the post-impact
 output error and its derivative and blends them to zero by `deadbeat_fraction` of the step, so the
 post-impact state lies on the zero dynamics manifold and that manifold is hybrid invariant
@@ -9,7 +12,9 @@ post-impact state lies on the zero dynamics manifold and that manifold is hybrid
 
     u = (L_g L_f h)^-1 (-L_f^2 h - K_p / eps^2 y - K_d / eps dy/dt),
 
-with L_g L_f h and L_f^2 h from the Pinocchio dynamics under the active domain's constraints.
+with L_g L_f h and L_f^2 h from the Pinocchio dynamics under the active domain's constraints: with
+dy/dt = J_y v and d2y/dt2 = J_y dv/dt + drift, L_f^2 h = J_y a0 + drift, where
+J_y = G_h0 - h_d'(theta) G_theta and drift = drift_h0 - h_d' drift_theta - h_d'' theta_dot^2.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from bipedsim.dynamics import Dynamics
+from bipedsim.dynamics.kinematics import FUNCTIONS, Kinematics, kinematic_function
 from bipedsim.errors import ControllerError, InputError
 from bipedsim.schema import Field
 from controllers.base import ControlInput, Controller
@@ -27,8 +33,13 @@ class HZDController(Controller):
     """Bézier virtual constraints with a deadbeat post-impact correction; see the module doc."""
 
     parameters = {
-        "outputs": Field(list, item=str, doc="controlled joints, in the relabeled frame (stance = left)"),
-        "phase": Field(dict, doc="phase variable theta = sum of coefficient x joint angle, by joint"),
+        "outputs": Field(list, item=str, doc="controlled quantities h0, in the relabeled frame (stance = left): "
+                                             "joints, base coordinates (base.pitch, ...) or kinematic functions "
+                                             "(bipedsim.dynamics.kinematics.FUNCTIONS)"),
+        "phase": Field(dict, default={}, doc="phase variable theta = sum of coefficient x joint angle, by joint "
+                                             "(or give phase_function)"),
+        "phase_function": Field(str, default="", choices=("",) + tuple(FUNCTIONS),
+                                doc="phase variable theta as a kinematic function instead of phase"),
         "theta_plus": Field(float, doc="phase at the start of a step, rad"),
         "theta_minus": Field(float, doc="phase at the end of a step, rad"),
         "bezier": Field(list, item=list, doc="Bézier coefficients of h_d, one list per output, rad"),
@@ -50,24 +61,31 @@ class HZDController(Controller):
                              f"so it takes {robot.nu} outputs; got {len(p['outputs'])}")
         if p["theta_plus"] == p["theta_minus"]:
             raise InputError("key 'controller.params.theta_minus': must differ from theta_plus")
+        if bool(p["phase"]) == bool(p["phase_function"]):
+            raise InputError("key 'controller.params.phase': give the phase variable either as joint coefficients "
+                             "(phase) or as a kinematic function (phase_function), not both or neither")
         self.dynamics = Dynamics(robot)
-        indices = [robot.parameter_joint(name, "controller.params.outputs") for name in p["outputs"]]
-        self.output_q_index = np.array([iq for iq, _ in indices])
-        """q indices of the controlled joints."""
-        self._H0_v = np.zeros((len(indices), robot.nv))
-        self._H0_v[np.arange(len(indices)), [iv for _, iv in indices]] = 1.0
-        self._c_q, self._c_v = np.zeros(robot.nq), np.zeros(robot.nv)
-        for joint, coefficient in p["phase"].items():
-            iq, iv = robot.parameter_joint(joint, f"controller.params.phase.{joint}")
-            self._c_q[iq], self._c_v[iv] = coefficient, coefficient
+        self.kinematics = Kinematics(robot)
+        self._h0 = [kinematic_function(robot, name, "controller.params.outputs") for name in p["outputs"]]
+        if p["phase_function"]:
+            self._theta = FUNCTIONS[p["phase_function"]](robot)
+        else:
+            c_q, c_v = np.zeros(robot.nq), np.zeros(robot.nv)
+            for joint, coefficient in p["phase"].items():
+                iq, iv = robot.parameter_joint(joint, f"controller.params.phase.{joint}")
+                c_q[iq], c_v[iv] = coefficient, coefficient
+            self._theta = lambda k: (float(c_q @ k.q), c_v, 0.0)
         self.bezier = Bezier(np.array(p["bezier"]))
         self._span = p["theta_minus"] - p["theta_plus"]
-        self._correction = np.zeros((2, len(indices)))  # post-impact (error, d error / ds)
+        self._correction = np.zeros((2, len(p["outputs"])))  # post-impact (error, d error / ds)
         self.reset()
 
     # ------------------------------------------------------------------------ outputs
-    def phase(self, q: np.ndarray) -> float:
-        return float(self._c_q @ q)
+    def _phase(self, q: np.ndarray, v: np.ndarray):
+        """(s, theta_dot) at a relabeled state: the normalized phase and the phase rate."""
+        self.kinematics.update(q, v)
+        theta, gradient, _ = self._theta(self.kinematics)
+        return (theta - self.params["theta_plus"]) / self._span, float(gradient @ v)
 
     def _desired(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """h_d + h_c and their first and second derivatives with respect to theta."""
@@ -89,23 +107,28 @@ class HZDController(Controller):
         return self.outputs(q, v)[:2]
 
     def outputs(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(y, dy/dt, J_y, d2h/dtheta2) of the virtual constraints at a relabeled state."""
-        s = (self.phase(q) - self.params["theta_plus"]) / self._span
+        """(y, dy/dt, J_y, drift) of the virtual constraints at a relabeled state: dy/dt = J_y v and
+        d2y/dt2 = J_y dv/dt + drift."""
+        k = self.kinematics
+        k.update(q, v)
+        theta, G_theta, drift_theta = self._theta(k)
+        h0 = [f(k) for f in self._h0]
+        s = (theta - self.params["theta_plus"]) / self._span
         h, dh, ddh = self._desired(s)
-        J_y = self._H0_v - np.outer(dh, self._c_v)
-        return q[self.output_q_index] - h, J_y @ v, J_y, ddh
+        theta_dot = float(G_theta @ v)
+        J_y = np.array([g for _, g, _ in h0]) - np.outer(dh, G_theta)
+        drift = np.array([d for _, _, d in h0]) - dh * drift_theta - ddh * theta_dot**2
+        return np.array([x for x, _, _ in h0]) - h, J_y @ v, J_y, drift
 
     # ------------------------------------------------------------------------ control
     def torques(self, x: ControlInput) -> np.ndarray:
-        y, dy, J_y, ddh = self.outputs(x.q, x.v)
+        y, dy, J_y, drift = self.outputs(x.q, x.v)
         a0, A = self.dynamics.acceleration_map(x.q, x.v, self.robot.B, x.domain.constraints)
         decoupling = J_y @ A  # L_g L_f h
         if abs(np.linalg.det(decoupling)) < 1e-12:
             raise ControllerError("HZD decoupling matrix L_g L_f h is singular")
-        theta_dot = float(self._c_v @ x.v)
         eps, p = self.params["epsilon"], self.params
-        drift = J_y @ a0 - ddh * theta_dot**2  # L_f^2 h
-        return np.linalg.solve(decoupling, -drift - p["kp"] / eps**2 * y - p["kd"] / eps * dy)
+        return np.linalg.solve(decoupling, -(J_y @ a0 + drift) - p["kp"] / eps**2 * y - p["kd"] / eps * dy)
 
     def reset(self) -> None:
         self._correction[:] = 0.0
@@ -115,7 +138,6 @@ class HZDController(Controller):
         """Deadbeat correction: the post-impact output error and its phase derivative (eq. 62)."""
         self._correction[:] = 0.0
         y, dy, _, _ = self.outputs(x.q, x.v)
-        self._s0 = (self.phase(x.q) - self.params["theta_plus"]) / self._span
-        theta_dot = float(self._c_v @ x.v)
+        self._s0, theta_dot = self._phase(x.q, x.v)
         if self.params["deadbeat_fraction"] > 0 and abs(theta_dot) > 1e-9:
             self._correction[0], self._correction[1] = y, dy / theta_dot * self._span

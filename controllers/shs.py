@@ -31,6 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from bipedsim.dynamics import Dynamics
+from bipedsim.dynamics.kinematics import heading_component
 from bipedsim.errors import ControllerError, InputError, ModelError
 from bipedsim.model.constraints import FrameContact
 from bipedsim.schema import Field
@@ -122,16 +123,12 @@ class SHSController(Controller):
 
     def _in_heading_frame(self, q, v, offset, J_offset, drift_offset):
         """A world-horizontal vector p (with dp/dt = J v, d2p/dt2 = J a + drift) in the pelvis heading
-        frame, r = R(-psi) p, and the same for r: the outputs do not change when the walker turns
-        about the vertical (in world axes MuJoCo's pelvis turned 1.5 rad in 120 steps)."""
-        psi, psi_dot = self.heading.value(q), self.heading.rate(q, v)
-        c, s = math.cos(psi), math.sin(psi)
-        R, dR = np.array([[c, s], [-s, c]]), np.array([[-s, c], [-c, -s]])  # R(-psi), dR/dpsi
-        p, p_dot = offset[:2], J_offset @ v
-        J = R @ J_offset + np.outer(dR @ p, self.heading.jacobian(q))
-        drift = (R @ drift_offset + 2.0 * psi_dot * dR @ p_dot - psi_dot**2 * R @ p
-                 + dR @ p * self.heading.drift(q, v))
-        return R @ p, J, drift
+        frame, forward and lateral (`heading_component`), with its Jacobian and drift: the outputs do
+        not change when the walker turns about the vertical (in world axes MuJoCo's pelvis turned
+        1.5 rad in 120 steps)."""
+        vector = (offset, np.vstack([J_offset, np.zeros(self.robot.nv)]), np.append(drift_offset, 0.0))
+        rows = [heading_component(axis, self.heading, q, v, vector) for axis in ("forward", "lateral")]
+        return tuple(np.array([row[i] for row in rows]) for i in range(3))
 
     def _knee_target(self, progress: float) -> tuple[float, float, float]:
         """q6^d and its first two derivatives in s: knee_lift sin^3(pi s / knee_straight_at) until the

@@ -54,9 +54,8 @@ def test_io_linearization_imposes_the_output_dynamics(hzd):
     q, v = robot.state_from_section(np.array([0.1, -0.2, -1.2, 0.3]))
     u = controller.torques(ControlInput(0.0, q, v, "left", 0, 0.0, model.first_domain))
     a, _ = model.dynamics.constrained_acceleration(q, v, robot.B @ u, model.first_domain.constraints)
-    y, dy, J_y, ddh = controller.outputs(q, v)
-    theta_dot = v[robot.joint_index("theta_left")[1]]
-    ddy = J_y @ a - ddh * theta_dot**2
+    y, dy, J_y, drift = controller.outputs(q, v)
+    ddy = J_y @ a + drift
     np.testing.assert_allclose(ddy, -1.0 / 0.1**2 * y - 2.0 / 0.1 * dy, atol=1e-8)
 
 

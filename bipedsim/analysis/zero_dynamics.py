@@ -4,8 +4,11 @@ With an HZD controller whose zero dynamics manifold Z = {y = 0, dy/dt = 0} is hy
 deadbeat correction of `controllers.hzd` makes it so), the Poincaré map sends S n Z into itself and
 its restriction rho = P|Z decides the stability of the gait for fast enough output convergence.
 
-Coordinates on S n Z: the section joints that are not controlled outputs ("unactuated" in the
-relabeled frame) give z = (their angles but the first, which the guard fixes; all their rates).
+Coordinates on S n Z: as many section coordinates as there are degrees of underactuation, the first
+ones (in section order) that the outputs leave free, i.e. that with the outputs' Jacobian make a
+full-rank system at the guess (on the compass the stance leg; on the five-link biped the torso's roll
+and pitch, whichever outputs h0 holds): z = (their angles but the first, which the guard fixes; all
+their rates).
 `lift` solves y = 0 and the guard for the section angles and dy/dt = 0 for the section rates.
 """
 
@@ -27,12 +30,24 @@ class RestrictedMap:
         robot = self.robot
         self._section_q = np.array([c.q_index for c in robot.section])
         self._section_v = robot.section_velocity_index
-        outputs = set(controller.output_q_index.tolist())
-        self._free = [i for i in range(len(self._section_q)) if self._section_q[i] not in outputs]
-        if not self._free:
-            raise FixedPointError("the HZD outputs control every section joint: no zero dynamics")
         self._x_guess = np.asarray(x_guess, dtype=float).copy()
+        self._free = self._free_coordinates()
         self.dimension = 2 * len(self._free) - 1
+
+    def _free_coordinates(self) -> list[int]:
+        """The section coordinates the outputs leave free (module doc), greedily in section order."""
+        q, v = self.model.state(self._x_guess)
+        J_y = self.controller.outputs(q, v)[2][:, self._section_v]
+        n = len(self._section_q)
+        free: list[int] = []
+        for i in range(n):
+            if len(free) == n - J_y.shape[0]:
+                break
+            if np.linalg.matrix_rank(np.vstack([J_y, np.eye(n)[free + [i]]])) == J_y.shape[0] + len(free) + 1:
+                free.append(i)
+        if not free:
+            raise FixedPointError("the outputs fix every section coordinate: no zero dynamics")
+        return free
 
     def coordinates(self, x: np.ndarray) -> np.ndarray:
         n = len(self._section_q)

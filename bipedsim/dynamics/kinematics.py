@@ -1,0 +1,165 @@
+"""Kinematic functions of the configuration with their exact velocity gradients and drifts: virtual
+constraints h0(q) and phase variables theta(q) that are not joint angles (tutorial sec. 5.1, eq. 53;
+sec. 5.5: the sagittal angle of the stance leg, and the frontal distance from the swing foot to the
+centre of mass that made the paper's gait stable).
+
+Each function of a relabeled state (stance leg 'left') returns (value, gradient, drift): f(q), the row
+G with df/dt = G v, and the drift dG/dt v, d2f/dt2 at zero acceleration, so that d2f/dt2 = G dv/dt +
+drift. Point kinematics come from Pinocchio (frame Jacobians, classical accelerations at dv/dt = 0,
+the centre of mass and its Jacobian); directions are those of the heading frame (the heading role's
+yaw), so that a walker that turns keeps its sagittal and frontal planes.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from bipedsim.errors import InputError, ModelError
+from bipedsim.model.coordinates import Coordinate
+from bipedsim.model.robot import Robot
+
+KinematicValue = tuple[float, np.ndarray, float]
+"""(f, gradient acting on v, drift) of a scalar kinematic function."""
+
+Vector = tuple[np.ndarray, np.ndarray, np.ndarray]
+"""(value (3,), Jacobian (3, nv), drift (3,)) of a point or of a difference of points."""
+
+
+class Kinematics:
+    """Positions, Jacobians and drifts of one relabeled state, computed once per `update`."""
+
+    def __init__(self, robot: Robot):
+        self.robot, self.model = robot, robot.model
+        self.data = robot.model.createData()
+        self._zero = np.zeros(robot.nv)
+        self.heading = robot.roles.get("heading")  # the heading frame's functions require it
+        self.q, self.v = np.zeros(robot.nq), self._zero
+
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
+        model, data = self.model, self.data
+        self.J_com = pin.jacobianCenterOfMass(model, data, q).copy()
+        pin.computeJointJacobians(model, data, q)
+        pin.forwardKinematics(model, data, q, v, self._zero)
+        pin.updateFramePlacements(model, data)
+        pin.centerOfMass(model, data, q, v, self._zero)
+        self.q, self.v = q, v
+
+    def point(self, frame_id: int) -> Vector:
+        """A frame's origin, world axes."""
+        model, data, world = self.model, self.data, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        J = pin.getFrameJacobian(model, data, frame_id, world)[:3]
+        drift = pin.getFrameClassicalAcceleration(model, data, frame_id, world).linear
+        return data.oMf[frame_id].translation.copy(), J, np.array(drift)
+
+    def com(self) -> Vector:
+        """The centre of mass, world axes."""
+        return self.data.com[0].copy(), self.J_com, self.data.acom[0].copy()
+
+    def along(self, axis: str, vector: Vector) -> KinematicValue:
+        """`heading_component` of a vector at this state."""
+        return heading_component(axis, self.heading, self.q, self.v, vector)
+
+
+def heading_component(axis: str, heading: Coordinate, q: np.ndarray, v: np.ndarray, vector: Vector) -> KinematicValue:
+    """The component of a world vector d on the heading frame's 'forward', 'lateral' or 'vertical' axis,
+    u(psi) . d, with psi the `heading` coordinate: the rate and drift carry the heading's own rate and
+    drift (du/dpsi = u', d2u/dpsi2 = -u), so the value does not change when the walker turns."""
+    d, J, drift = vector
+    if axis == "vertical":
+        return float(d[2]), J[2].copy(), float(drift[2])
+    psi, psi_dot = heading.value(q), heading.rate(q, v)
+    c, s = math.cos(psi), math.sin(psi)
+    u, du = ((np.array([c, s, 0.0]), np.array([-s, c, 0.0])) if axis == "forward" else
+             (np.array([-s, c, 0.0]), np.array([-c, -s, 0.0])))
+    turn = du @ d
+    gradient = u @ J + turn * heading.jacobian(q)
+    rate_drift = u @ drift + 2.0 * psi_dot * (du @ (J @ v)) - psi_dot**2 * (u @ d) + turn * heading.drift(q, v)
+    return float(u @ d), gradient, float(rate_drift)
+
+
+def difference(a: Vector, b: Vector) -> Vector:
+    """a - b, term by term."""
+    return a[0] - b[0], a[1] - b[1], a[2] - b[2]
+
+
+def angle(numerator: KinematicValue, denominator: KinematicValue, v: np.ndarray) -> KinematicValue:
+    """atan2(a, b) with its gradient and drift from those of a and b (chain rule to second order)."""
+    a, ga, da = numerator
+    b, gb, db = denominator
+    r2 = a * a + b * b
+    a_dot, b_dot = ga @ v, gb @ v
+    gradient = (b * ga - a * gb) / r2
+    rate = (b * a_dot - a * b_dot) / r2
+    return math.atan2(a, b), gradient, (b * da - a * db) / r2 - 2 * rate * (a * a_dot + b * b_dot) / r2
+
+
+KinematicFunction = Callable[[Kinematics], KinematicValue]
+
+
+def stance_leg_angle(robot: Robot) -> KinematicFunction:
+    """The sagittal angle of the line from the stance foot to the stance hip, positive with the hip
+    ahead of the foot: the tutorial's theta = -q2 - q3/2 (eq. 71), which grows over a step."""
+    robot.role("heading", "the kinematic function 'stance_leg_angle'")
+    foot = robot.contact_point("left", key="kinematic outputs").frame_id
+    hip = _joint_body_frame(robot, robot.role("hip_roll", "kinematic outputs", leg="left").name)
+
+    def evaluate(k: Kinematics) -> KinematicValue:
+        leg = difference(k.point(hip), k.point(foot))
+        return angle(k.along("forward", leg), k.along("vertical", leg), k.v)
+    return evaluate
+
+
+def _joint_body_frame(robot: Robot, joint: str) -> int:
+    """The Pinocchio frame of the body that a joint moves, whose origin is the joint's anchor (Pinocchio
+    merges a body's joints into one, so the joint itself has no frame)."""
+    m = robot.mj_model
+    jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, joint)
+    if np.any(m.jnt_pos[jid] != 0):
+        raise ModelError(f"robot '{robot.name}': joint '{joint}' is not at its body's origin; the stance leg "
+                         "angle measures from the hip joint's body frame")
+    return robot.frame_id(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, m.jnt_bodyid[jid]), "kinematic outputs")
+
+
+def swing_foot_com_frontal(robot: Robot) -> KinematicFunction:
+    """The swing foot's lateral position from the centre of mass in the heading frame, m: the output
+    that replaced the step width's hip roll and made the tutorial's gait stable (sec. 5.5)."""
+    robot.role("heading", "the kinematic function 'swing_foot_com_frontal'")
+    foot = robot.contact_point("right", key="kinematic outputs").frame_id
+
+    def evaluate(k: Kinematics) -> KinematicValue:
+        return k.along("lateral", difference(k.point(foot), k.com()))
+    return evaluate
+
+
+FUNCTIONS: dict[str, Callable[[Robot], KinematicFunction]] = {
+    "stance_leg_angle": stance_leg_angle,
+    "swing_foot_com_frontal": swing_foot_com_frontal,
+}
+"""Kinematic functions by the name a scenario gives them."""
+
+
+def coordinate_function(coordinate: Coordinate) -> KinematicFunction:
+    """A joint or floating-base coordinate (`bipedsim.model.coordinates`) as a kinematic function."""
+    def evaluate(k: Kinematics) -> KinematicValue:
+        return coordinate.value(k.q), coordinate.jacobian(k.q), coordinate.drift(k.q, k.v)
+    return evaluate
+
+
+def kinematic_function(robot: Robot, name: str, key: str) -> KinematicFunction:
+    """A named kinematic function (FUNCTIONS) or, for any other name, that coordinate (a joint, or
+    `base.roll`, `base.pitch`, `base.yaw`, `base.height`) of the relabeled robot."""
+    if name in FUNCTIONS:
+        return FUNCTIONS[name](robot)
+    if name not in robot.joint_names and not name.startswith("base."):
+        raise InputError(f"key '{key}': robot '{robot.name}' has no joint '{name}' and there is no kinematic function "
+                         f"of that name; its joints: {', '.join(robot.joint_names)}; kinematic functions: "
+                         f"{', '.join(FUNCTIONS)}")
+    try:
+        return coordinate_function(robot.coordinate(name, key))
+    except ModelError as exc:
+        raise InputError(str(exc)) from None
