@@ -81,7 +81,7 @@ class HZDController(Controller):
         self.reset()
 
     # ------------------------------------------------------------------------ outputs
-    def _phase(self, q: np.ndarray, v: np.ndarray):
+    def phase_and_rate(self, q: np.ndarray, v: np.ndarray):
         """(s, theta_dot) at a relabeled state: the normalized phase and the phase rate."""
         self.kinematics.update(q, v)
         theta, gradient, _ = self._theta(self.kinematics)
@@ -138,6 +138,6 @@ class HZDController(Controller):
         """Deadbeat correction: the post-impact output error and its phase derivative (eq. 62)."""
         self._correction[:] = 0.0
         y, dy, _, _ = self.outputs(x.q, x.v)
-        self._s0, theta_dot = self._phase(x.q, x.v)
+        self._s0, theta_dot = self.phase_and_rate(x.q, x.v)
         if self.params["deadbeat_fraction"] > 0 and abs(theta_dot) > 1e-9:
             self._correction[0], self._correction[1] = y, dy / theta_dot * self._span

@@ -31,14 +31,14 @@ class RestrictedMap:
         self._section_q = np.array([c.q_index for c in robot.section])
         self._section_v = robot.section_velocity_index
         self._x_guess = np.asarray(x_guess, dtype=float).copy()
-        self._free = self._free_coordinates()
-        self.dimension = 2 * len(self._free) - 1
+        self.free = self._free_coordinates()
+        """Section indices of the zero dynamics' coordinates (module doc)."""
+        self.dimension = 2 * len(self.free) - 1
 
     def _free_coordinates(self) -> list[int]:
         """The section coordinates the outputs leave free (module doc), greedily in section order."""
-        q, v = self.model.state(self._x_guess)
-        J_y = self.controller.outputs(q, v)[2][:, self._section_v]
         n = len(self._section_q)
+        J_y = self._output_jacobian(self._x_guess[:n])
         free: list[int] = []
         for i in range(n):
             if len(free) == n - J_y.shape[0]:
@@ -49,29 +49,37 @@ class RestrictedMap:
             raise FixedPointError("the outputs fix every section coordinate: no zero dynamics")
         return free
 
+    def _output_jacobian(self, angles: np.ndarray) -> np.ndarray:
+        """d y / d (section rates) at section angles: the outputs' Jacobian times the map from section
+        rates to the full velocity (linear at fixed angles, the stance foot held), so that outputs that
+        depend on the base (the stance leg angle) are right too."""
+        n = len(self._section_q)
+        q, _ = self.model.state(np.concatenate([angles, np.zeros(n)]))
+        V = np.column_stack([self.model.state(np.concatenate([angles, e]))[1] for e in np.eye(n)])
+        return self.controller.outputs(q, np.zeros(self.robot.nv))[2] @ V
+
     def coordinates(self, x: np.ndarray) -> np.ndarray:
         n = len(self._section_q)
         angles, rates = x[:n], x[n:]
-        return np.concatenate([angles[self._free[1:]], rates[self._free]])
+        return np.concatenate([angles[self.free[1:]], rates[self.free]])
 
     def lift(self, z: np.ndarray) -> np.ndarray:
         """The section state on S n Z with coordinates z."""
-        robot, controller = self.robot, self.controller
+        controller = self.controller
         n = len(self._section_q)
-        k = len(self._free) - 1
+        k = len(self.free) - 1
 
         def residual(angles: np.ndarray) -> np.ndarray:
             q, v = self.model.state(np.concatenate([angles, np.zeros(n)]))
             y = controller.outputs(q, v)[0]
             guard = self.model.guard_value(self.model.section, np.concatenate([q, v]))
-            return np.concatenate([y, [guard], angles[self._free[1:]] - z[:k]])
+            return np.concatenate([y, [guard], angles[self.free[1:]] - z[:k]])
 
         angles = newton(residual, self._x_guess[:n].copy(), tol=1e-13, forward=True, error=FixedPointError,
                         what=f"the state on the zero dynamics manifold and the section for z = {z}").x
-        # Rates: dy/dt = J_y v = 0 and the free rates given.
-        q, _ = self.model.state(np.concatenate([angles, np.zeros(n)]))
-        J_y = controller.outputs(q, np.zeros(robot.nv))[2][:, self._section_v]
-        A = np.vstack([J_y, np.eye(n)[self._free]])
+        # Rates: dy/dt = 0 and the free rates given.
+        J_y = self._output_jacobian(angles)
+        A = np.vstack([J_y, np.eye(n)[self.free]])
         rates = np.linalg.solve(A, np.concatenate([np.zeros(J_y.shape[0]), z[k:]]))
         x = np.concatenate([angles, rates])
         self._x_guess = x

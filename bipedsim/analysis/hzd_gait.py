@@ -1,0 +1,322 @@
+"""Periodic HZD gaits: Bézier virtual constraints built from a gait's pre-impact state, so that the
+zero dynamics manifold is hybrid invariant by construction (tutorial sec. 5.3-5.4; Westervelt et al.
+2007, ch. 6).
+
+A symmetric period-one gait under virtual constraints y = h0(q) - h_d(theta) of degree M is fixed by
+its pre-impact state x- on the section and, for M > 3, the interior Bézier coefficients. With x+ the
+relabeled post-impact state (the rigid impact map Delta) the end coefficients are
+
+    alpha_M = h0(q-),   alpha_{M-1} = alpha_M - (dh0/dt / dtheta/dt)(x-) (theta- - theta+) / M,
+    alpha_0 = h0(q+),   alpha_1     = alpha_0 + (dh0/dt / dtheta/dt)(x+) (theta- - theta+) / M,
+
+so that y and dy/dt vanish at both ends of the step: x- and x+ lie on the zero dynamics manifold Z,
+and Delta(S n Z) is in Z at the gait. The gait is periodic when the zero dynamics carries x+ back to
+x- (`GaitStep.periodicity`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from bipedsim.analysis.zero_dynamics import RestrictedMap
+from bipedsim.dynamics.kinematics import FUNCTIONS, Kinematics, kinematic_function
+from bipedsim.engines.hybrid import HybridModel, HybridStep
+from bipedsim.errors import BipedsimError, FixedPointError
+from controllers.hzd import HZDController
+
+
+@dataclass
+class Boundary:
+    """h0, its rate, theta and its rate at one relabeled state."""
+
+    h0: np.ndarray
+    h0_rate: np.ndarray
+    theta: float
+    theta_rate: float
+
+
+class GaitBuilder:
+    """Builds HZD controller parameters from a pre-impact state, for one robot, model and outputs.
+
+    Args:
+        model: the hybrid model (its section is the footstrike; its controller is replaced per gait).
+        outputs: h0, as the HZD controller's `outputs` (joints or kinematic functions).
+        phase_function: theta, a kinematic function (`bipedsim.dynamics.kinematics.FUNCTIONS`).
+        degree: Bézier degree M (at least 3).
+        settings: the HZD controller's other parameters (epsilon, kp, kd, deadbeat_fraction).
+    """
+
+    def __init__(self, model: HybridModel, outputs: list[str], phase_function: str, degree: int = 3,
+                 settings: dict[str, Any] | None = None):
+        if degree < 3:
+            raise ValueError("a gait built from its boundary states needs Bézier degree 3 or more")
+        self.model, self.robot = model, model.robot
+        self.outputs, self.phase_function, self.degree = list(outputs), phase_function, degree
+        self.settings = dict(settings or {})
+        self._kinematics = Kinematics(self.robot)
+        self._h0 = [kinematic_function(self.robot, name, "outputs") for name in outputs]
+        self._theta = FUNCTIONS[phase_function](self.robot)
+
+    def boundary(self, q: np.ndarray, v: np.ndarray) -> Boundary:
+        k = self._kinematics
+        k.update(q, v)
+        values = [f(k) for f in self._h0]
+        theta, gradient, _ = self._theta(k)
+        return Boundary(np.array([x for x, _, _ in values]), np.array([g @ v for _, g, _ in values]),
+                        theta, float(gradient @ v))
+
+    def post_impact(self, x_minus: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(q-, v-, q+, v+): the pre-impact state of section coordinates x- and the relabeled state
+        after the rigid footstrike (no controller hook: the impact map alone)."""
+        model, robot = self.model, self.robot
+        q, v = model.state(x_minus)
+        v_plus, _ = model.dynamics.impact(q, v, model.section.impact)
+        return q, v, robot.mirror.q(q), robot.mirror.v(v_plus)
+
+    def params(self, x_minus: np.ndarray, interior: np.ndarray | None = None) -> dict[str, Any]:
+        """HZD controller parameters of the gait through x- (module doc); `interior`: the coefficients
+        alpha_2 .. alpha_{M-2}, (outputs, M - 3), for M > 3."""
+        q, v, q_plus, v_plus = self.post_impact(x_minus)
+        end, start = self.boundary(q, v), self.boundary(q_plus, v_plus)
+        span, M = end.theta - start.theta, self.degree
+        alpha = np.zeros((len(self.outputs), M + 1))
+        alpha[:, 0], alpha[:, M] = start.h0, end.h0
+        alpha[:, 1] = start.h0 + start.h0_rate / start.theta_rate * span / M
+        alpha[:, M - 1] = end.h0 - end.h0_rate / end.theta_rate * span / M
+        if M > 3:
+            alpha[:, 2:M - 1] = np.asarray(interior).reshape(len(self.outputs), M - 3)
+        return {**self.settings, "outputs": self.outputs, "phase_function": self.phase_function,
+                "theta_plus": start.theta, "theta_minus": end.theta, "bezier": alpha.tolist()}
+
+    def controller(self, x_minus: np.ndarray, interior: np.ndarray | None = None) -> HZDController:
+        return HZDController(self.robot, self.params(x_minus, interior))
+
+
+@dataclass
+class GaitStep:
+    """One step of a candidate gait on the hybrid model, from x+ to the next footstrike."""
+
+    x_minus: np.ndarray
+    x_next: np.ndarray
+    step: HybridStep
+    torque_integral: float
+    """Integral of |u|^2 over the step, N^2 m^2 s."""
+    peak_torque: float
+    theta_rate_min: float
+    """Smallest d theta / dt over the step: positive when theta is monotonic."""
+    end_phase: float
+    """The normalized phase s where the step met the guard: 1 on a periodic gait (the guard has other
+    roots: without this the zero dynamics' coordinates can repeat at a state that does not)."""
+
+    @property
+    def periodicity(self) -> np.ndarray:
+        return self.x_next - self.x_minus
+
+
+def walk_gait_step(builder: GaitBuilder, x_minus: np.ndarray, interior: np.ndarray | None = None) -> GaitStep:
+    """Integrate one step of the gait through x- under its own HZD controller on the builder's model
+    (the model's controller is set to it), with the torques and the phase rate along the step.
+
+    Raises:
+        Fall: the step fell or stalled.
+    """
+    model, robot = builder.model, builder.robot
+    controller = builder.controller(x_minus, interior)
+    model.controller = controller
+    _, _, q_plus, v_plus = builder.post_impact(x_minus)
+    step = model.step(q_plus, v_plus)
+    torques, rates, times = [], [], []
+    for domain_name, ts, states in step.flows:
+        domain = model.domains[domain_name]
+        for t, y in zip(ts, states):
+            q, v = y[:robot.nq], y[robot.nq:]
+            torques.append(model.torques(domain, t, q, v))
+            rates.append(controller.phase_and_rate(q, v)[1])
+            times.append(t)
+    u2 = np.array([u @ u for u in torques])
+    integral = float(np.trapezoid(u2, times)) if len(times) > 1 else 0.0
+    x_next = robot.section_coordinates(step.q_minus, step.v_minus)
+    return GaitStep(np.asarray(x_minus, float), x_next, step, integral, float(np.sqrt(u2.max())), float(min(rates)),
+                    controller.phase_and_rate(step.q_minus, step.v_minus)[0])
+
+
+def margin_scale(name: str, weight: float) -> float:
+    """The scale that makes an admissibility margin (its name says its kind) comparable with the others
+    as a constraint: forces by the robot's weight (N), impulses by the weight times 0.1 s, lift-off
+    speeds by 1 m/s, clearances by 1 cm."""
+    for kind, scale in (("force", weight), ("impulse", 0.1 * weight), ("speed", 1.0), ("clearance", 0.01)):
+        if kind in name:
+            return scale
+    return 1.0
+
+
+@dataclass(frozen=True)
+class GaitProblem:
+    """What a gait must satisfy (tutorial sec. 5.4): a target speed, torque bounds, a swing-foot
+    clearance (above the engine's own check), theta strictly increasing."""
+
+    target_speed: float
+    torque_limit: float
+    min_clearance: float = 0.0
+    min_theta_rate: float = 0.05
+
+
+@dataclass
+class OptimizedGait:
+    """The optimiser's result: the decision vector, its gait step, the constraint margins, how it ran."""
+
+    z: np.ndarray
+    gait: GaitStep
+    margins: dict[str, float]
+    cost: float
+    iterations: int
+    evaluations: int
+    success: bool
+    """Admissible: every equality within 1e-6, every inequality above -1e-6."""
+    message: str
+
+
+class GaitOptimizer:
+    """Eq. 68 over z = (x-, interior Bézier coefficients): minimise the integral of |u|^2 per step
+    length subject to periodicity of the zero dynamics (the restricted map's coordinates,
+    `RestrictedMap`) and of the phase at the guard, the guard at x-, the target speed, and
+    inequalities: every admissibility margin of the step (normal forces and impulses, friction,
+    lift-off, clearance), the torque bound, theta monotonic (`solve`). Each candidate is one
+    hybrid-model step; steps are cached, so that the objective, the constraints and their
+    finite-difference gradients share them.
+
+    Raises:
+        FixedPointError: the starting point's step falls (the optimiser needs one that walks a step).
+    """
+
+    def __init__(self, builder: GaitBuilder, problem: GaitProblem, z0: np.ndarray):
+        self.builder, self.problem = builder, problem
+        self.robot, self.model = builder.robot, builder.model
+        self._cache: dict[bytes, GaitStep | None] = {}
+        self.evaluations = 0
+        self._weight = self.robot.mass * 9.81
+        first = self.step(z0)
+        if first is None:
+            raise FixedPointError("the optimiser's starting gait falls within its first step: " + self._last_fall)
+        x0, interior0 = self.split(z0)
+        rho = RestrictedMap(self.model, builder.controller(x0, interior0), x0)
+        n = len(self.robot.section_names) // 2
+        self.periodic = [*rho.free[1:], *(n + i for i in rho.free)]
+        """Section indices whose periodicity is the zero dynamics' (the restricted map's coordinates)."""
+        self.inequality_names = list(self.margins(first))
+
+    def split(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """(x-, interior coefficients or None) of a decision vector."""
+        n = len(self.robot.section_names)
+        interior = z[n:].reshape(len(self.builder.outputs), self.builder.degree - 3) if len(z) > n else None
+        return np.asarray(z[:n], float), interior
+
+    def step(self, z: np.ndarray) -> GaitStep | None:
+        """The candidate's step, or None where it falls (then every constraint is violated)."""
+        key = np.asarray(z, float).tobytes()
+        if key not in self._cache:
+            self.evaluations += 1
+            try:
+                self._cache[key] = walk_gait_step(self.builder, *self.split(z))
+            except BipedsimError as exc:
+                self._cache[key], self._last_fall = None, str(exc)
+        return self._cache[key]
+
+    def margins(self, gait: GaitStep) -> dict[str, float]:
+        """Every inequality's scaled margin (positive: it holds), by name."""
+        out = {}
+        for name, margin in gait.step.margins.items():
+            out[name] = float(margin) / margin_scale(name, self._weight)
+        limit = self.problem.torque_limit
+        out["peak torque below the limit"] = (limit - gait.peak_torque) / limit
+        out["theta increasing"] = gait.theta_rate_min - self.problem.min_theta_rate
+        if self.problem.min_clearance:
+            out["swing clearance above the target"] = (gait.step.swing_clearance - self.problem.min_clearance) / 0.01
+        return out
+
+    def equality(self, z: np.ndarray) -> np.ndarray:
+        """Periodicity of the zero dynamics and of the phase at the guard, the guard at x- (in cm) and the
+        speed error (relative)."""
+        x, _ = self.split(z)
+        q, v = self.model.state(x)
+        guard = self.model.guard_value(self.model.section, np.concatenate([q, v])) / 0.01
+        gait = self.step(z)
+        if gait is None:
+            return np.full(len(self.periodic) + 3, 1.0)
+        speed = gait.step.step_length / gait.step.duration
+        return np.concatenate([gait.periodicity[self.periodic], [gait.end_phase - 1.0, guard,
+                               (speed - self.problem.target_speed) / self.problem.target_speed]])
+
+    def inequality(self, z: np.ndarray) -> np.ndarray:
+        gait = self.step(z)
+        if gait is None:
+            return np.full(len(self.inequality_names), -1.0)
+        margins = self.margins(gait)
+        return np.array([margins.get(name, -1.0) for name in self.inequality_names])
+
+    def objective(self, z: np.ndarray) -> float:
+        """Eq. 68: the integral of |u|^2 over the step per step length, N^2 m s."""
+        gait = self.step(z)
+        return 1e6 if gait is None else gait.torque_integral / gait.step.step_length
+
+    def admissible_gait(self, z0: np.ndarray, progress: Callable[[str, int, float, float], None] | None = None,
+                        max_evaluations: int = 40) -> OptimizedGait:
+        """An admissible periodic gait at the target speed near z0: trust-region least squares (scipy's
+        `least_squares`) on the equalities and the violated inequalities, at most `max_evaluations`
+        residuals per variable. `progress(phase, iteration, cost, largest violation)` now and then."""
+        from scipy.optimize import least_squares
+
+        tick = progress or (lambda *args: None)
+        evaluations = [0]
+
+        def residual(z: np.ndarray) -> np.ndarray:
+            evaluations[0] += 1
+            r = np.concatenate([self.equality(z), np.minimum(self.inequality(z), 0.0)])
+            if evaluations[0] % (len(z) + 1) == 0:
+                tick("admissible gait", evaluations[0] // (len(z) + 1), float("nan"), float(np.abs(r).max()))
+            return r
+
+        found = least_squares(residual, z0, method="trf", diff_step=1e-6, xtol=1e-10, ftol=1e-12, gtol=1e-12,
+                              max_nfev=max_evaluations * (len(z0) + 1))
+        return self._result(found.x, 0, f"least squares: {found.message}")
+
+    def solve(self, z0: np.ndarray, max_iterations: int = 60,
+              progress: Callable[[str, int, float, float], None] | None = None) -> OptimizedGait:
+        """Eq. 68 from z0: `admissible_gait`, then scipy's trust-region SQP (`trust-constr`, BFGS
+        Hessians, finite-difference gradients) under every constraint from there; the first phase's
+        gait is kept where the second ends on one that is not admissible or costs more.
+        `progress` as `admissible_gait`'s."""
+        from scipy.optimize import BFGS, NonlinearConstraint, minimize
+
+        tick = progress or (lambda *args: None)
+        first = self.admissible_gait(z0, progress)
+        iteration = [0]
+
+        def callback(z: np.ndarray, state) -> bool:
+            iteration[0] += 1
+            tick("eq. 68", iteration[0], float(state.fun), float(state.constr_violation))
+            return False
+
+        result = minimize(self.objective, first.z, method="trust-constr", jac="2-point", hess=BFGS(),
+                          constraints=[NonlinearConstraint(self.equality, 0.0, 0.0, jac="2-point", hess=BFGS()),
+                                       NonlinearConstraint(self.inequality, 0.0, np.inf, jac="2-point", hess=BFGS())],
+                          callback=callback, options={"maxiter": max_iterations, "initial_tr_radius": 0.02,
+                                                      "xtol": 1e-9, "gtol": 1e-6, "finite_diff_rel_step": 1e-6})
+        if self._admissible(result.x) and not (first.success and first.cost <= self.objective(result.x)):
+            return self._result(result.x, iteration[0], f"eq. 68: {result.message}")
+        return self._result(first.z, iteration[0], f"eq. 68: {result.message}; it ended on a gait that is not "
+                                                   "admissible or costs more: the first phase's gait is kept")
+
+    def _result(self, z: np.ndarray, iterations: int, message: str) -> OptimizedGait:
+        gait = self.step(z)
+        if gait is None:
+            raise FixedPointError(f"the optimiser ended on a gait that falls ({message})")
+        return OptimizedGait(z, gait, self.margins(gait), self.objective(z), iterations, self.evaluations,
+                             self._admissible(z), message)
+
+    def _admissible(self, z: np.ndarray, tolerance: float = 1e-6) -> bool:
+        """Every equality within `tolerance` and every inequality above -`tolerance`."""
+        return bool(np.abs(self.equality(z)).max() < tolerance and self.inequality(z).min() > -tolerance)
