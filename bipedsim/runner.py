@@ -306,7 +306,7 @@ def analyze(scenario: Scenario, engine: str, progress: Callable[[], None] | None
     if seed is None:
         seed, seeded_by = _section_seed(built, engine)
     else:
-        seeded_by = "given (continuation: the secant through the last fixed points)"
+        seeded_by = "given (continuation: from the fixed points found before)"
     x0 = _newton_seed(robot, np.asarray(seed, dtype=float))
     tick()
     if engine == "hybrid":

@@ -24,7 +24,7 @@ import numpy as np
 from bipedsim.analysis.zero_dynamics import RestrictedMap
 from bipedsim.dynamics.kinematics import FUNCTIONS, Kinematics, kinematic_function
 from bipedsim.engines.hybrid import HybridModel, HybridStep
-from bipedsim.errors import BipedsimError, FixedPointError
+from bipedsim.errors import BipedsimError, FixedPointError, InputError
 from controllers.hzd import HZDController
 
 
@@ -52,7 +52,7 @@ class GaitBuilder:
     def __init__(self, model: HybridModel, outputs: list[str], phase_function: str, degree: int = 3,
                  settings: dict[str, Any] | None = None):
         if degree < 3:
-            raise ValueError("a gait built from its boundary states needs Bézier degree 3 or more")
+            raise InputError(f"Bézier degree {degree}: a gait built from its boundary states needs degree 3 or more")
         self.model, self.robot = model, model.robot
         self.outputs, self.phase_function, self.degree = list(outputs), phase_function, degree
         self.settings = dict(settings or {})

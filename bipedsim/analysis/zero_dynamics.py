@@ -27,9 +27,7 @@ class RestrictedMap:
 
     def __init__(self, model: HybridModel, controller: HZDController, x_guess: np.ndarray):
         self.model, self.controller, self.robot = model, controller, model.robot
-        robot = self.robot
-        self._section_q = np.array([c.q_index for c in robot.section])
-        self._section_v = robot.section_velocity_index
+        self._section_q = np.array([c.q_index for c in self.robot.section])
         self._x_guess = np.asarray(x_guess, dtype=float).copy()
         self.free = self._free_coordinates()
         """Section indices of the zero dynamics' coordinates (module doc)."""
