@@ -100,7 +100,8 @@ def test_the_controller_takes_the_ground_slope_from_the_scene(slope_deg):
 @pytest.mark.parametrize("slope_deg", WALKED_SLOPES_DEG)
 def test_on_a_slope_the_scenario_has_the_flat_hybrid_gait(slope_deg):
     """`bipedsim analyze` on a slope, nothing else set: the rigid fixed point, measured from the ground
-    normal, and its period are flat ground's (the warm-up from the scenario's initial state walks)."""
+    normal, and its period are flat ground's (Newton starts from the scenario's initial state, in the
+    ground's frame, mapped back through the reset)."""
     flat = analysis(SCENARIO, "hybrid")
     tilted = runner.analyze(load_scenario(SCENARIO, [f"scene.slope_deg={slope_deg}"]), "hybrid")
     difference = np.abs(from_ground_normal(tilted.setup, tilted.fixed_point.x) - flat.fixed_point.x).max()
