@@ -16,6 +16,7 @@ x- (`GaitStep.periodicity`).
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -192,10 +193,15 @@ class GaitOptimizer:
         FixedPointError: the starting point's step falls (the optimiser needs one that walks a step).
     """
 
+    CACHED_STEPS_PER_VARIABLE = 3
+    """Steps kept, per decision variable, most recent first: one iteration's finite-difference points
+    and its trial point (every step keeps its flows, about 20 kB on the five-link biped)."""
+
     def __init__(self, builder: GaitBuilder, problem: GaitProblem, z0: np.ndarray):
         self.builder, self.problem = builder, problem
         self.robot, self.model = builder.robot, builder.model
-        self._cache: dict[bytes, GaitStep | None] = {}
+        self._cache: OrderedDict[bytes, GaitStep | None] = OrderedDict()
+        self._cache_size = self.CACHED_STEPS_PER_VARIABLE * (len(z0) + 1)
         self.evaluations = 0
         self._weight = self.robot.mass * 9.81
         first = self.step(z0)
@@ -217,12 +223,16 @@ class GaitOptimizer:
     def step(self, z: np.ndarray) -> GaitStep | None:
         """The candidate's step, or None where it falls (then every constraint is violated)."""
         key = np.asarray(z, float).tobytes()
-        if key not in self._cache:
-            self.evaluations += 1
-            try:
-                self._cache[key] = walk_gait_step(self.builder, *self.split(z))
-            except BipedsimError as exc:
-                self._cache[key], self._last_fall = None, str(exc)
+        if key in self._cache:
+            self._cache.move_to_end(key)
+            return self._cache[key]
+        self.evaluations += 1
+        try:
+            self._cache[key] = walk_gait_step(self.builder, *self.split(z))
+        except BipedsimError as exc:
+            self._cache[key], self._last_fall = None, str(exc)
+        if len(self._cache) > self._cache_size:
+            self._cache.popitem(last=False)
         return self._cache[key]
 
     def margins(self, gait: GaitStep) -> dict[str, float]:

@@ -31,7 +31,9 @@ Vector = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 class Kinematics:
-    """Positions, Jacobians and drifts of one relabeled state, computed once per `update`."""
+    """Positions, Jacobians and drifts of one relabeled state: `update` sets the state, and the
+    Pinocchio passes run once, on the first `point` or `com` asked of it (outputs that are coordinates
+    alone need none)."""
 
     def __init__(self, robot: Robot):
         self.robot, self.model = robot, robot.model
@@ -39,18 +41,24 @@ class Kinematics:
         self._zero = np.zeros(robot.nv)
         self.heading = robot.roles.get("heading")  # the heading frame's functions require it
         self.q, self.v = np.zeros(robot.nq), self._zero
+        self._computed = False
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
-        model, data = self.model, self.data
+        self.q, self.v, self._computed = q, v, False
+
+    def _compute(self) -> None:
+        model, data, q, v = self.model, self.data, self.q, self.v
         self.J_com = pin.jacobianCenterOfMass(model, data, q).copy()
         pin.computeJointJacobians(model, data, q)
         pin.forwardKinematics(model, data, q, v, self._zero)
         pin.updateFramePlacements(model, data)
         pin.centerOfMass(model, data, q, v, self._zero)
-        self.q, self.v = q, v
+        self._computed = True
 
     def point(self, frame_id: int) -> Vector:
         """A frame's origin, world axes."""
+        if not self._computed:
+            self._compute()
         model, data, world = self.model, self.data, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         J = pin.getFrameJacobian(model, data, frame_id, world)[:3]
         drift = pin.getFrameClassicalAcceleration(model, data, frame_id, world).linear
@@ -58,6 +66,8 @@ class Kinematics:
 
     def com(self) -> Vector:
         """The centre of mass, world axes."""
+        if not self._computed:
+            self._compute()
         return self.data.com[0].copy(), self.J_com, self.data.acom[0].copy()
 
     def along(self, axis: str, vector: Vector) -> KinematicValue:
