@@ -11,11 +11,14 @@ import numpy as np
 import pytest
 
 from bipedsim.analysis.hzd_gait import GaitBuilder
+from bipedsim.analysis.poincare import find_fixed_point
+from bipedsim.analysis.zero_dynamics import RestrictedMap
 from bipedsim.engines.hybrid import HybridModel
 from bipedsim.model.robot import load_robot
 from bipedsim.model.terrain import Ground
 from controllers import CONTROLLERS
 from controllers.base import ControlInput
+from controllers.hzd import HZDController
 
 ROOT = Path(__file__).resolve().parents[1]
 OUTPUTS = ["knee_left", "hip_roll_left", "hip_pitch_left", "hip_roll_right", "hip_pitch_right", "knee_right"]
@@ -53,3 +56,27 @@ def test_an_admissible_periodic_gait_from_a_cold_start(tmp_path):
     assert gait["speed_mps"] == pytest.approx(0.41, rel=1e-6)
     assert gait["periodicity"] < 1e-6
     assert min(gait["margins"].values()) > -1e-6, gait["margins"]
+
+
+@pytest.mark.slow
+def test_the_restricted_map_in_the_stance_leg_chart_has_the_full_maps_nonzero_eigenvalues():
+    """Theorem 15 on the five-link biped: with the deadbeat correction on, the full-state return map
+    sends every section state onto S n Z, so its nonzero eigenvalues are the restricted map's. The
+    restricted map is charted by Fig. 6's stance leg angles (eq. 71's theta and q1); the gait is
+    models/five_link/gaits/eq70.json."""
+    robot = load_robot("five_link")
+    gait = json.loads((ROOT / "models/five_link/gaits/eq70.json").read_text())
+    x = np.array([gait["x_minus"][n] for n in robot.section_names])
+    controller = HZDController(robot, {**gait["params"], "deadbeat_fraction": 0.5})
+    model = HybridModel(robot, Ground(0.0, 1.0), controller, min_hip_height=0.3, max_step_duration=1.5)
+    rho = RestrictedMap(model, controller, x, chart=["stance_leg_angle", "stance_leg_roll"])
+    assert rho.dimension == 3
+    assert np.abs(rho.lift(rho.coordinates(x)) - x).max() < 1e-10
+    restricted = find_fixed_point(rho, rho.coordinates(x), step=1e-6)
+    full = find_fixed_point(model.return_map, x, step=1e-6, neutral=robot.neutral_section_index)
+    restricted_magnitudes = np.sort(np.abs(restricted.eigenvalues))[::-1]
+    full_magnitudes = np.sort(np.abs(full.eigenvalues))[::-1]
+    print(f"restricted {np.round(restricted_magnitudes, 4)}, full {np.round(full_magnitudes[:5], 6)}")
+    np.testing.assert_allclose(restricted_magnitudes, full_magnitudes[:3], atol=2e-3)
+    assert full_magnitudes[3] < 1e-3
+    assert np.abs(rho.lift(restricted.x) - full.x).max() < 1e-6

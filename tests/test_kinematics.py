@@ -52,6 +52,18 @@ def test_the_stance_leg_angle_is_the_hip_ahead_of_the_foot(five_link):
     assert FUNCTIONS["stance_leg_angle"](robot)(k)[0] == pytest.approx(0.2, abs=1e-12)
 
 
+def test_the_stance_leg_roll_is_the_hips_lateral_lean(five_link):
+    """Straight legs, the torso upright, the stance hip rolled by 0.1 rad: the hip leans 0.1 rad to the
+    right of the foot (a positive roll swings the leg out to the left), so the angle is -0.1."""
+    robot = five_link
+    x = np.zeros(16)
+    x[robot.section_names.index("roll_stance")] = 0.1
+    q, v = robot.state_from_section(x)
+    k = Kinematics(robot)
+    k.update(q, v)
+    assert FUNCTIONS["stance_leg_roll"](robot)(k)[0] == pytest.approx(-0.1, abs=1e-12)
+
+
 def test_an_unknown_output_names_the_joints_and_functions(five_link):
     with pytest.raises(InputError, match="no joint 'hip' and there is no kinematic function.*swing_foot_com_frontal"):
         kinematic_function(five_link, "hip", "controller.params.outputs")

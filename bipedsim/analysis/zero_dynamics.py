@@ -4,18 +4,20 @@ With an HZD controller whose zero dynamics manifold Z = {y = 0, dy/dt = 0} is hy
 deadbeat correction of `controllers.hzd` makes it so), the Poincaré map sends S n Z into itself and
 its restriction rho = P|Z decides the stability of the gait for fast enough output convergence.
 
-Coordinates on S n Z: as many section coordinates as there are degrees of underactuation, the first
-ones (in section order) that the outputs leave free, i.e. that with the outputs' Jacobian make a
-full-rank system at the guess (on the compass the stance leg; on the five-link biped the torso's roll
-and pitch, whichever outputs h0 holds): z = (their angles but the first, which the guard fixes; all
-their rates).
-`lift` solves y = 0 and the guard for the section angles and dy/dt = 0 for the section rates.
+Coordinates on S n Z (a chart): as many functions of the configuration as there are degrees of
+underactuation, which with the outputs determine the state: z = (their values but the first, which
+the guard fixes; all their rates). The chart is either kinematic functions
+(`bipedsim.dynamics.kinematics`; on the five-link biped the stance leg's sagittal and frontal angles,
+Fig. 6's q2 and q1) or, by default, the first section coordinates in section order that the outputs
+leave free (on the compass the stance leg). `lift` solves y = 0, the guard and the chart's values for
+the section angles, and dy/dt = 0 with the chart's rates for the section rates.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from bipedsim.dynamics.kinematics import Kinematics, kinematic_function
 from bipedsim.engines.hybrid import HybridModel
 from bipedsim.errors import FixedPointError
 from bipedsim.numerics import newton
@@ -23,20 +25,31 @@ from controllers.hzd import HZDController
 
 
 class RestrictedMap:
-    """rho: S n Z -> S n Z for an HZD controller on a hybrid model (the model's section)."""
+    """rho: S n Z -> S n Z for an HZD controller on a hybrid model (the model's section).
 
-    def __init__(self, model: HybridModel, controller: HZDController, x_guess: np.ndarray):
+    Args:
+        chart: kinematic function names (module doc), the one the guard fixes first; None: section
+            coordinates chosen by rank.
+    """
+
+    def __init__(self, model: HybridModel, controller: HZDController, x_guess: np.ndarray,
+                 chart: list[str] | None = None):
         self.model, self.controller, self.robot = model, controller, model.robot
-        self._section_q = np.array([c.q_index for c in self.robot.section])
+        self._n = len(self.robot.section)
         self._x_guess = np.asarray(x_guess, dtype=float).copy()
-        self.free = self._free_coordinates()
-        """Section indices of the zero dynamics' coordinates (module doc)."""
-        self.dimension = 2 * len(self.free) - 1
+        self._kinematics = Kinematics(self.robot)
+        self._chart = [kinematic_function(self.robot, name, "chart") for name in chart] if chart else None
+        J_y, V, _ = self._jacobians(self._x_guess[:self._n])
+        self.free = self._free_coordinates(J_y) if chart is None else []
+        """Section indices of the default chart (module doc); empty with a named chart."""
+        m = len(chart) if chart else len(self.free)
+        if np.linalg.matrix_rank(np.vstack([J_y, self._chart_values(self._x_guess[:self._n], V)[1]])) < self._n:
+            raise FixedPointError(f"the chart {chart or self.free} and the outputs do not determine the state")
+        self.dimension = 2 * m - 1
 
-    def _free_coordinates(self) -> list[int]:
+    def _free_coordinates(self, J_y: np.ndarray) -> list[int]:
         """The section coordinates the outputs leave free (module doc), greedily in section order."""
-        n = len(self._section_q)
-        J_y = self._output_jacobian(self._x_guess[:n])
+        n = self._n
         free: list[int] = []
         for i in range(n):
             if len(free) == n - J_y.shape[0]:
@@ -47,37 +60,55 @@ class RestrictedMap:
             raise FixedPointError("the outputs fix every section coordinate: no zero dynamics")
         return free
 
-    def _output_jacobian(self, angles: np.ndarray) -> np.ndarray:
-        """d y / d (section rates) at section angles: the outputs' Jacobian times the map from section
-        rates to the full velocity (linear at fixed angles, the stance foot held), so that outputs that
-        depend on the base (the stance leg angle) are right too."""
-        n = len(self._section_q)
+    def _velocity_map(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q, V) at section angles: V maps section rates to the full velocity (linear at fixed angles,
+        the stance foot held), so that outputs and chart functions that depend on the base (the stance
+        leg's angles) have their rates right too."""
+        n = self._n
         q, _ = self.model.state(np.concatenate([angles, np.zeros(n)]))
-        V = np.column_stack([self.model.state(np.concatenate([angles, e]))[1] for e in np.eye(n)])
-        return self.controller.outputs(q, np.zeros(self.robot.nv))[2] @ V
+        return q, np.column_stack([self.model.state(np.concatenate([angles, e]))[1] for e in np.eye(n)])
+
+    def _jacobians(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(d y / d section rates, V, q) at section angles (`_velocity_map`)."""
+        q, V = self._velocity_map(angles)
+        return self.controller.outputs(q, np.zeros(self.robot.nv))[2] @ V, V, q
+
+    def _chart_values(self, angles: np.ndarray, V: np.ndarray, q: np.ndarray | None = None):
+        """(values, rows): the chart's values at the section angles and the rows that take section rates
+        to the chart's rates."""
+        if self._chart is None:
+            return angles[self.free], np.eye(self._n)[self.free]
+        if q is None:
+            q, _ = self.model.state(np.concatenate([angles, np.zeros(self._n)]))
+        self._kinematics.update(q, np.zeros(self.robot.nv))
+        values = [f(self._kinematics) for f in self._chart]
+        return np.array([x for x, _, _ in values]), np.array([g for _, g, _ in values]) @ V
 
     def coordinates(self, x: np.ndarray) -> np.ndarray:
-        n = len(self._section_q)
-        angles, rates = x[:n], x[n:]
-        return np.concatenate([angles[self.free[1:]], rates[self.free]])
+        angles, rates = x[:self._n], x[self._n:]
+        if self._chart is None:
+            return np.concatenate([angles[self.free[1:]], rates[self.free]])
+        q, V = self._velocity_map(angles)
+        values, rows = self._chart_values(angles, V, q)
+        return np.concatenate([values[1:], rows @ rates])
 
     def lift(self, z: np.ndarray) -> np.ndarray:
         """The section state on S n Z with coordinates z."""
-        controller = self.controller
-        n = len(self._section_q)
-        k = len(self.free) - 1
+        controller, n = self.controller, self._n
+        k = self.dimension // 2
 
         def residual(angles: np.ndarray) -> np.ndarray:
             q, v = self.model.state(np.concatenate([angles, np.zeros(n)]))
             y = controller.outputs(q, v)[0]
             guard = self.model.guard_value(self.model.section, np.concatenate([q, v]))
-            return np.concatenate([y, [guard], angles[self.free[1:]] - z[:k]])
+            values = self._chart_values(angles, np.zeros((self.robot.nv, n)), q)[0]
+            return np.concatenate([y, [guard], values[1:] - z[:k]])
 
         angles = newton(residual, self._x_guess[:n].copy(), tol=1e-13, forward=True, error=FixedPointError,
                         what=f"the state on the zero dynamics manifold and the section for z = {z}").x
-        # Rates: dy/dt = 0 and the free rates given.
-        J_y = self._output_jacobian(angles)
-        A = np.vstack([J_y, np.eye(n)[self.free]])
+        # Rates: dy/dt = 0 and the chart's rates given.
+        J_y, V, q = self._jacobians(angles)
+        A = np.vstack([J_y, self._chart_values(angles, V, q)[1]])
         rates = np.linalg.solve(A, np.concatenate([np.zeros(J_y.shape[0]), z[k:]]))
         x = np.concatenate([angles, rates])
         self._x_guess = x

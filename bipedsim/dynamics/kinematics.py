@@ -114,13 +114,25 @@ KinematicFunction = Callable[[Kinematics], KinematicValue]
 def stance_leg_angle(robot: Robot) -> KinematicFunction:
     """The sagittal angle of the line from the stance foot to the stance hip, positive with the hip
     ahead of the foot: the tutorial's theta = -q2 - q3/2 (eq. 71), which grows over a step."""
-    robot.role("heading", "the kinematic function 'stance_leg_angle'")
+    return _stance_leg(robot, "forward", "stance_leg_angle")
+
+
+def stance_leg_roll(robot: Robot) -> KinematicFunction:
+    """The frontal angle of the line from the stance foot to the stance hip, positive with the hip to
+    the left of the foot: with `stance_leg_angle`, the two angles of the stance leg end that the
+    tutorial's Fig. 6 calls q1 and q2, which chart the five-link biped's zero dynamics."""
+    return _stance_leg(robot, "lateral", "stance_leg_roll")
+
+
+def _stance_leg(robot: Robot, axis: str, name: str) -> KinematicFunction:
+    """atan2 of the stance foot-to-hip line's heading-frame component on `axis` over its height."""
+    robot.role("heading", f"the kinematic function '{name}'")
     foot = robot.contact_point("left", key="kinematic outputs").frame_id
     hip = _joint_body_frame(robot, robot.role("hip_roll", "kinematic outputs", leg="left").name)
 
     def evaluate(k: Kinematics) -> KinematicValue:
         leg = difference(k.point(hip), k.point(foot))
-        return angle(k.along("forward", leg), k.along("vertical", leg), k.v)
+        return angle(k.along(axis, leg), k.along("vertical", leg), k.v)
     return evaluate
 
 
@@ -148,6 +160,7 @@ def swing_foot_com_frontal(robot: Robot) -> KinematicFunction:
 
 FUNCTIONS: dict[str, Callable[[Robot], KinematicFunction]] = {
     "stance_leg_angle": stance_leg_angle,
+    "stance_leg_roll": stance_leg_roll,
     "swing_foot_com_frontal": swing_foot_com_frontal,
 }
 """Kinematic functions by the name a scenario gives them."""
