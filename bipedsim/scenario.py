@@ -9,6 +9,12 @@ A controller parameter may take a scenario value by default (its field's `inheri
 slope of a controlled symmetry from `scene.slope_deg`), so that one scenario key sets both. Initial
 states are given in the world's frame or, with `initial_state.frame = "ground"`, relative to the
 ground normal: the same coordinates then start the same motion on any slope.
+
+A scenario may take its controller from a gait file (`controller.gait`, `bipedsim.io.gait_file`): the
+gait's parameters, overridden key by key by `controller.params`, and, unless `initial_state.coordinates`
+are given, its pre-impact state x⁻ as the initial state; `initial_state.offset` adds a stated
+perturbation to either. `checks.orbit` says whether the scenario's orbit is meant to be stable (it walks
+and converges, the walking tests check) or unstable (it drifts away and may fall; they check that).
 """
 
 from __future__ import annotations
@@ -27,12 +33,15 @@ from bipedsim.dynamics import Dynamics
 from bipedsim.engines.mujoco.disturbances import TARGETS, Actuation, Disturbances, Mismatch, Push, Sensing
 from bipedsim.engines.mujoco.scene import control_substeps
 from bipedsim.errors import InputError, ModelError
+from bipedsim.io.gait_file import GaitFile, available_gaits, gait_path, read_gait
 from bipedsim.model.robot import Robot, available_robots, load_robot
 from bipedsim.model.terrain import GROUND, MAX_GRID_NODES, SECTION_FRAMES, WORLD, Ground, Terrain
 from bipedsim.schema import Field, validate
 from controllers import CONTROLLERS
 
 SECTIONS = ("pre_impact", "post_impact")
+ORBITS = ("stable", "unstable")
+"""What a scenario's walking tests expect of its periodic orbit (checks.orbit)."""
 MAX_STEPS = 10**6
 """Most steps a scenario may count (a walk, a push's step, a convergence window): more would run for weeks."""
 MIN_TIMESTEP_S = 1e-6
@@ -50,12 +59,22 @@ SCHEMA = {
     "controller": {
         "type": Field(str, choices=lambda: tuple(CONTROLLERS), doc="controller family"),
         "params": Field(dict, default={}, item=object,
-                        doc="controller parameters (validated by the controller; some default to scenario values)"),
+                        doc="controller parameters (validated by the controller; some default to scenario values); "
+                            "with a gait, they override the gait's key by key"),
+        "gait": Field(str, default="",
+                      doc="a gait file whose params are the controller's and whose x_minus is the initial state: "
+                          "a name in models/<robot>/gaits/ or a path ending in .json, relative to the scenario's "
+                          "folder (empty: none)"),
     },
     "initial_state": {
         "section": Field(str, default="post_impact", choices=SECTIONS,
                          doc="whether the coordinates are just after or just before an impact"),
-        "coordinates": Field(dict, doc="Poincare-section coordinates by name, rad and rad/s"),
+        "coordinates": Field(dict, default={},
+                             doc="Poincare-section coordinates by name, rad and rad/s (required unless "
+                                 "controller.gait gives them: its x_minus, a pre-impact state)"),
+        "offset": Field(dict, default={},
+                        doc="added to the coordinates, by name, rad and rad/s: a stated perturbation off the "
+                            "given state (a gait's orbit, say)"),
         "frame": Field(str, default=WORLD, choices=SECTION_FRAMES,
                        doc="what the coordinates' angles are measured from: the world's vertical, or the "
                            "ground's normal (the state on level ground turned with the ground)"),
@@ -162,6 +181,14 @@ SCHEMA = {
         "eigenvalue_agreement": Field(float, default=0.05, positive=True,
                                       doc="largest difference of Poincare eigenvalue magnitudes between the engines "
                                           "that the walking tests accept"),
+        "orbit": Field(str, default="stable", choices=ORBITS,
+                       doc="what the walking tests assert: 'stable', the run walks every step and converges to the "
+                           "hybrid fixed point; 'unstable', the hybrid fixed point has an eigenvalue outside the "
+                           "unit circle and the run does not converge: it drifts farther than checks.drift from "
+                           "it, and may fall"),
+        "drift": Field(float, default=0.1, positive=True,
+                       doc="an unstable orbit's run has drifted away when a pre-impact state is farther than this "
+                           "from the hybrid fixed point (max norm, rad and rad/s)"),
     },
     "convergence": {
         "tolerance": Field(float, default=1e-3, positive=True,
@@ -185,8 +212,10 @@ class Scenario:
     friction: float
     controller: str
     controller_params: Mapping[str, Any]
+    gait: str
     initial_section: str
     initial_coordinates: Mapping[str, float]
+    initial_offset: Mapping[str, float]
     initial_frame: str
     control_period_s: float
     timestep_s: float
@@ -202,6 +231,8 @@ class Scenario:
     jacobian_step: Mapping[str, float]
     hybrid_agreement: float
     eigenvalue_agreement: float
+    orbit: str
+    drift: float
     disturbances: Disturbances = Disturbances()
 
 
@@ -279,23 +310,16 @@ def load_scenario(name: str, overrides: list[str] | None = None) -> Scenario:
     values = validate(raw, SCHEMA, source)
 
     robot = load_robot(values["robot"])
+    gait_file, gait = _gait(values, robot, path, source)
     controller_class = CONTROLLERS[values["controller"]["type"]]
-    params = validate(values["controller"]["params"], controller_class.parameters, source, "controller.params.",
-                      context=values)
+    params = _controller_params(values, controller_class, gait_file, gait, source)
     try:  # what a schema cannot check: the joints the parameters name, the robot's actuation
         controller_class(robot, params)
     except InputError as exc:
-        raise InputError(f"{source}: {exc}") from exc
-    coordinates = values["initial_state"]["coordinates"]
+        came_from = f" (controller.params from gait file {gait_file}, then the scenario's)" if gait else ""
+        raise InputError(f"{source}: {exc}{came_from}") from exc
+    coordinates, section = _initial_state(values, raw, robot, gait_file, gait, source)
     expected = robot.section_names
-    for key in coordinates:
-        if key not in expected:
-            raise InputError(f"{source}: key 'initial_state.coordinates.{key}': unknown coordinate of "
-                             f"robot '{robot.name}'; expected: {', '.join(expected)}")
-    for key in expected:
-        if key not in coordinates:
-            raise InputError(f"{source}: key 'initial_state.coordinates.{key}': missing "
-                             f"(robot '{robot.name}' needs {', '.join(expected)})")
     if 0 < values["sim"]["timestep_s"] < MIN_TIMESTEP_S:
         raise InputError(f"{source}: key 'sim.timestep_s': expected 0 (the model's) or at least {MIN_TIMESTEP_S:g} s; "
                          f"got {values['sim']['timestep_s']:g} s")
@@ -315,9 +339,11 @@ def load_scenario(name: str, overrides: list[str] | None = None) -> Scenario:
         friction=values["scene"]["friction"],
         controller=values["controller"]["type"],
         controller_params=params,
-        initial_section=values["initial_state"]["section"],
+        gait=str(gait_file) if gait else "",
+        initial_section=section,
         initial_coordinates={k: coordinates[k] for k in expected},
-        initial_frame=_frame(values, robot, source),
+        initial_offset=dict(values["initial_state"]["offset"]),
+        initial_frame=_frame(values, robot, coordinates, section, source),
         control_period_s=period,
         timestep_s=timestep,
         align_impacts=values["sim"]["align_impacts"],
@@ -333,16 +359,96 @@ def load_scenario(name: str, overrides: list[str] | None = None) -> Scenario:
                        "mujoco": values["analysis"]["jacobian_step_mujoco"]},
         hybrid_agreement=values["checks"]["hybrid_agreement"],
         eigenvalue_agreement=values["checks"]["eigenvalue_agreement"],
+        orbit=values["checks"]["orbit"],
+        drift=values["checks"]["drift"],
         disturbances=_disturbances(values["disturbances"], period, robot, source),
     )
 
 
-def _frame(values: dict, robot: Robot, source: str) -> str:
+def _gait(values: dict, robot: Robot, path: Path, source: str) -> tuple[Path | None, GaitFile | None]:
+    """controller.gait's file and gait, read and checked against the scenario's robot and controller;
+    (None, None) without one."""
+    name = values["controller"]["gait"]
+    if not name:
+        return None, None
+    key = f"{source}: key 'controller.gait'"
+    if name.endswith(".json"):
+        file = Path(name) if Path(name).is_absolute() else path.parent / name
+    else:
+        file = gait_path(robot.name, name)
+        if not file.is_file():
+            known = ", ".join(available_gaits(robot.name)) or "none"
+            raise InputError(f"{key}: robot '{robot.name}' has no gait '{name}' (no file {file}); its gaits: "
+                             f"{known}; or give a path ending in .json")
+    try:
+        gait = read_gait(file)
+    except InputError as exc:
+        raise InputError(f"{key}: {exc}") from exc
+    if gait.robot != robot.name:
+        raise InputError(f"{key}: gait file {file} is a gait of robot '{gait.robot}'; key 'robot' is '{robot.name}'")
+    if gait.controller != values["controller"]["type"]:
+        raise InputError(f"{key}: gait file {file} is a gait of controller '{gait.controller}'; key "
+                         f"'controller.type' is '{values['controller']['type']}'")
+    return file, gait
+
+
+def _controller_params(values: dict, controller_class, gait_file: Path | None, gait: GaitFile | None,
+                       source: str) -> dict:
+    """The controller's parameters, validated: the gait's (each checked, errors naming the gait file),
+    overridden key by key by the scenario's controller.params."""
+    schema, own = controller_class.parameters, values["controller"]["params"]
+    if gait is None:
+        return validate(own, schema, source, "controller.params.", context=values)
+    where = f"{source}: key 'controller.gait': {gait_file}"
+    unknown = sorted(set(gait.params) - set(schema))
+    if unknown:
+        raise InputError(f"{where}: key 'params.{unknown[0]}': unknown parameter of controller "
+                         f"'{gait.controller}'; valid keys here: {', '.join(schema)}")
+    validate(gait.params, {k: f for k, f in schema.items() if k in gait.params}, where, "params.")
+    return validate({**gait.params, **own}, schema, source, "controller.params.", context=values)
+
+
+def _initial_state(values: dict, raw: dict, robot: Robot, gait_file: Path | None, gait: GaitFile | None,
+                   source: str) -> tuple[dict[str, float], str]:
+    """(section coordinates by name, section) of the initial state: initial_state.coordinates, or the
+    gait's x_minus (pre-impact) when those are not given; plus initial_state.offset."""
+    given, expected = values["initial_state"]["coordinates"], robot.section_names
+    if gait is not None and not given:
+        stated = raw.get("initial_state", {}).get("section", "pre_impact")
+        if stated != "pre_impact":
+            raise InputError(f"{source}: key 'initial_state.section': the initial state is the x_minus of gait file "
+                             f"{gait_file}, a pre-impact state; expected 'pre_impact' or no key (got {stated!r})")
+        coordinates, section = dict(gait.x_minus), "pre_impact"
+        where, hint = f"{source}: key 'controller.gait': {gait_file}: key 'x_minus.", ""
+    elif not given:
+        raise InputError(f"{source}: key 'initial_state.coordinates': missing; expected a table of finite numbers "
+                         f"(robot '{robot.name}' needs {', '.join(expected)}), or a controller.gait that gives them")
+    else:
+        coordinates, section = dict(given), values["initial_state"]["section"]
+        where = f"{source}: key 'initial_state.coordinates."
+        hint = ("; or leave initial_state.coordinates out to start from the gait's x_minus, perturbed by "
+                "initial_state.offset") if gait is not None else ""
+    for key in coordinates:
+        if key not in expected:
+            raise InputError(f"{where}{key}': unknown coordinate of robot '{robot.name}'; expected: "
+                             f"{', '.join(expected)}")
+    for key in expected:
+        if key not in coordinates:
+            raise InputError(f"{where}{key}': missing (robot '{robot.name}' needs {', '.join(expected)}){hint}")
+    for key, dx in values["initial_state"]["offset"].items():
+        if key not in expected:
+            raise InputError(f"{source}: key 'initial_state.offset.{key}': unknown coordinate of robot "
+                             f"'{robot.name}'; expected: {', '.join(expected)}")
+        coordinates[key] += dx
+    return coordinates, section
+
+
+def _frame(values: dict, robot: Robot, coordinates: Mapping[str, float], section: str, source: str) -> str:
     """initial_state.frame, checked: on a slope, the robot's joints must turn the state with the ground."""
     frame, slope = values["initial_state"]["frame"], math.radians(values["scene"]["slope_deg"])
     if frame == GROUND and slope:
-        x = np.array([values["initial_state"]["coordinates"][n] for n in robot.section_names])
-        domain = robot.relabeling_domain if values["initial_state"]["section"] == "pre_impact" else robot.first_domain
+        x = np.array([coordinates[n] for n in robot.section_names])
+        domain = robot.relabeling_domain if section == "pre_impact" else robot.first_domain
         try:
             Dynamics(robot, Ground(slope, values["scene"]["friction"]).axes).section_state(x, domain.constraints, frame)
         except ModelError as exc:

@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from bipedsim.scenario import available_scenarios
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -21,8 +23,9 @@ def test_peer_benchmark_without_drake_skips_the_peer_and_times_bipedsim(tmp_path
     walked = [line for line in done.stdout.splitlines() if line.strip().startswith("wall time (s)")]
     assert len(walked) == 1 and float(walked[0].split()[-1]) > 0
     assert "admissibility violations (bipedsim): 0" in done.stdout
-    rows = {line.split()[0] for line in done.stdout.splitlines()[-5:]}
-    assert {"compass-passive-slope", "atrias8-shs"} <= rows
+    table = done.stdout.split("Hybrid engine at WALKING_TOLERANCE")[1].splitlines()[2:]  # after its header
+    rows = {line.split()[0] for line in table if line.strip()}
+    assert rows == set(available_scenarios())
 
 
 def test_recording_overhead_benchmark_times_both_runs(tmp_path):

@@ -132,6 +132,7 @@ INCOMPATIBLE = {
     "compass-symmetry-flat": ("routhian", "shs"),
     "compass3d-divider": ("symmetry", "routhian", "shs"),
     "compass3d-routhian-flat": ("shs",),
+    "fivelink-hzd-unstable": ("symmetry", "routhian"),
 }
 
 
@@ -237,9 +238,10 @@ def wrong_type(field: Field, key: str) -> st.SearchStrategy:
         return at(junk.filter(lambda v: not isinstance(v, str)))
     if field.kind is bool:
         return at(junk.filter(lambda v: not isinstance(v, bool)))
-    if field.kind is list:  # of names, or of finite numbers
-        assert field.item in (str, float), key
-        item_ok = (lambda x: isinstance(x, str)) if field.item is str else finite_number
+    if field.kind is list:  # of names, of finite numbers, or of lists of finite numbers (the HZD's Bezier rows)
+        assert field.item in (str, float, list), key
+        item_ok = {str: lambda x: isinstance(x, str), float: finite_number,
+                   list: lambda x: isinstance(x, list) and len(x) > 0 and all(finite_number(y) for y in x)}[field.item]
         return at(junk.filter(lambda v: not isinstance(v, list))
                   | st.lists(junk | non_finite, min_size=1, max_size=4).filter(lambda v: not all(item_ok(x) for x in v)))
     assert field.kind is dict, key
@@ -336,7 +338,8 @@ def mutate_unknown_key(draw, doc: dict, base: Base) -> str | None:
 def mutate_missing(draw, doc: dict, base: Base) -> str | None:
     fields = leaf_fields(doc, base)
     required = [k for k, f in fields.items() if f.required] + list(REQUIRED_TABLES)
-    if any(f.required for k, f in fields.items() if k.startswith("controller.params.")):
+    gait = get_path(doc, ["controller", "gait"])  # a gait gives the parameters: controller.params may go
+    if any(f.required for k, f in fields.items() if k.startswith("controller.params.")) and not gait:
         required.append("controller.params")
     key = draw(st.sampled_from(sorted(required)))
     *parent, last = key.split(".")

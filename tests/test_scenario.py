@@ -1,11 +1,14 @@
 """Scenario validation: every bad input is named by file, key and expectation."""
 
+import json
 import re
 from pathlib import Path
 
 import pytest
 
+from bipedsim import MODELS_DIR
 from bipedsim.errors import InputError
+from bipedsim.io.gait_file import gait_path, read_gait
 from bipedsim.model.robot import available_robots
 from bipedsim.scenario import SCHEMA, available_scenarios, load_scenario, scenario_path
 from bipedsim.schema import Field, validate
@@ -302,3 +305,128 @@ def test_an_override_through_a_value_names_the_dotted_key(tmp_path):
 def test_values_that_would_never_finish_are_input_errors(override, message):
     with pytest.raises(InputError, match=re.escape(message)):
         load_scenario("compass-passive-slope", [override])
+
+
+# ------------------------------------------------------------------------------------------ gait files
+UNSTABLE = "fivelink-hzd-unstable"
+
+
+def five_link_gait_scenario(tmp_path, gait: str, extra: str = "") -> str:
+    return write(tmp_path, f"""
+description = "test"
+robot = "five_link"
+steps = 3
+[controller]
+type = "hzd"
+gait = "{gait}"
+params = {{ deadbeat_fraction = 0.25 }}
+{extra}
+""")
+
+
+def test_a_gait_gives_the_controller_params_and_the_initial_state():
+    gait = read_gait(gait_path("five_link", "eq70"))
+    s = load_scenario(UNSTABLE)
+    assert s.gait == str(gait_path("five_link", "eq70"))
+    assert {k: v for k, v in s.controller_params.items() if k in gait.params} == gait.params
+    assert s.initial_section == "pre_impact" and list(s.initial_offset) == ["dpitch_stance"]
+    offset = s.initial_offset["dpitch_stance"]
+    assert s.initial_coordinates == {k: x + (offset if k == "dpitch_stance" else 0.0) for k, x in gait.x_minus.items()}
+
+
+def test_scenario_params_and_offsets_override_a_gait_and_take_set(tmp_path):
+    gait = read_gait(gait_path("five_link", "eq70"))
+    s = load_scenario(five_link_gait_scenario(tmp_path, "eq70"))
+    assert s.controller_params["deadbeat_fraction"] == 0.25 and s.controller_params["bezier"] == gait.params["bezier"]
+    assert s.initial_coordinates == gait.x_minus and s.initial_offset == {}
+    s = load_scenario(UNSTABLE, ["initial_state.offset.dtheta_r=0.1", "controller.params.epsilon=0.1"])
+    assert s.initial_coordinates["dtheta_r"] == gait.x_minus["dtheta_r"] + 0.1
+    assert s.initial_coordinates["dpitch_stance"] == gait.x_minus["dpitch_stance"] + s.initial_offset["dpitch_stance"]
+    assert s.controller_params["epsilon"] == 0.1
+    coordinates = {k: 0.0 for k in gait.x_minus}  # given coordinates win over the gait's x_minus
+    s = load_scenario(UNSTABLE, [f"initial_state.coordinates={toml_table(coordinates)}", "initial_state.section='post_impact'"])
+    assert s.initial_section == "post_impact" and s.initial_coordinates["dpitch_stance"] == s.initial_offset["dpitch_stance"]
+
+
+def test_an_offset_works_without_a_gait_too(tmp_path):
+    s = load_scenario(write(tmp_path, VALID), ["initial_state.offset={dtheta_swing=0.01}"])
+    assert s.initial_coordinates["dtheta_swing"] == pytest.approx(-0.3772 + 0.01)
+
+
+def test_a_gait_path_is_relative_to_the_scenario(tmp_path):
+    copy = tmp_path / "gaits" / "mine.json"
+    copy.parent.mkdir()
+    copy.write_text(gait_path("five_link", "eq70").read_text())
+    assert load_scenario(five_link_gait_scenario(tmp_path, "gaits/mine.json")).gait == str(tmp_path / "gaits" / "mine.json")
+
+
+def toml_table(values: dict) -> str:
+    return "{" + ", ".join(f"{k} = {v!r}" for k, v in values.items()) + "}"
+
+
+def edited_gait(tmp_path, **changes) -> str:
+    data = json.loads(gait_path("five_link", "eq70").read_text())
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(data.get(key), dict):
+            data[key].update(value)
+        else:
+            data[key] = value
+    (tmp_path / "edited.json").write_text(json.dumps(data))
+    return "edited.json"
+
+
+@pytest.mark.parametrize("gait, changes, extra, message", [
+    ("eq7", {}, "", "key 'controller.gait': robot 'five_link' has no gait 'eq7' (no file {models}/five_link/gaits/eq7.json); "
+                    "its gaits: eq70; or give a path ending in .json"),
+    ("none.json", {}, "", "key 'controller.gait': {tmp}/none.json: cannot be read: No such file or directory"),
+    ("edited.json", {"robot": "atrias8"}, "", "key 'controller.gait': gait file {tmp}/edited.json is a gait of robot "
+                                              "'atrias8'; key 'robot' is 'five_link'"),
+    ("edited.json", {"controller": "shs"}, "", "key 'controller.gait': gait file {tmp}/edited.json is a gait of "
+                                               "controller 'shs'; key 'controller.type' is 'hzd'"),
+    ("edited.json", {"format": "gait/0"}, "", "key 'controller.gait': {tmp}/edited.json: key 'format': expected "
+                                              "'bipedsim-gait/1'; got 'gait/0'"),
+    ("edited.json", {"params": {"kp": "stiff"}}, "", "key 'controller.gait': {tmp}/edited.json: key 'params.kp': "
+                                                     "expected a finite number, got 'stiff'"),
+    ("edited.json", {"params": {"gain": 1.0}}, "", "key 'controller.gait': {tmp}/edited.json: key 'params.gain': unknown "
+                                                   "parameter of controller 'hzd'; valid keys here: outputs, phase"),
+    ("edited.json", {"x_minus": {"theta_z": 0.0}}, "", "key 'controller.gait': {tmp}/edited.json: key 'x_minus.theta_z': "
+                                                       "unknown coordinate of robot 'five_link'; expected: theta_r, "),
+    ("eq70", {}, "[initial_state]\noffset = { dtheta = 0.1 }", "key 'initial_state.offset.dtheta': unknown coordinate of "
+                                                               "robot 'five_link'; expected: theta_r, theta_p, "),
+    ("eq70", {}, '[initial_state]\nsection = "post_impact"', "key 'initial_state.section': the initial state is the "
+                                                             "x_minus of gait file {models}/five_link/gaits/eq70.json, a "
+                                                             "pre-impact state; expected 'pre_impact' or no key"),
+    ("eq70", {}, "[initial_state]\ncoordinates = { theta_r = 0.0 }",
+     "key 'initial_state.coordinates.theta_p': missing (robot 'five_link' needs theta_r, theta_p, "),
+])
+def test_bad_gaits_are_named(tmp_path, gait, changes, extra, message):
+    if changes:
+        edited_gait(tmp_path, **changes)
+    path = five_link_gait_scenario(tmp_path, gait, extra)
+    with pytest.raises(InputError) as error:
+        load_scenario(path)
+    expected = f"{path}: " + message.format(models=MODELS_DIR, tmp=tmp_path)
+    assert str(error.value).startswith(expected), str(error.value)
+
+
+def test_a_partial_state_with_a_gait_points_at_the_offset(tmp_path):
+    path = five_link_gait_scenario(tmp_path, "eq70", "[initial_state]\ncoordinates = { theta_r = 0.0 }")
+    with pytest.raises(InputError, match="or leave initial_state.coordinates out to start from the gait's x_minus, "
+                                         "perturbed by initial_state.offset"):
+        load_scenario(path)
+
+
+def test_a_state_is_required_without_a_gait(tmp_path):
+    path = write(tmp_path, VALID.replace("coordinates = {", "# coordinates = {"))
+    with pytest.raises(InputError) as error:
+        load_scenario(path)
+    assert str(error.value) == (f"{path}: key 'initial_state.coordinates': missing; expected a table of finite numbers "
+                                "(robot 'compass' needs theta_stance, theta_swing, dtheta_stance, dtheta_swing), or a "
+                                "controller.gait that gives them")
+
+
+def test_the_checks_say_which_orbit_a_scenario_expects():
+    assert load_scenario(UNSTABLE).orbit == "unstable"
+    assert {load_scenario(n).orbit for n in available_scenarios() if n != UNSTABLE} == {"stable"}
+    with pytest.raises(InputError, match="key 'checks.orbit': expected one of stable, unstable; got 'chaotic'"):
+        load_scenario(UNSTABLE, ["checks.orbit='chaotic'"])

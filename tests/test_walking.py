@@ -1,16 +1,22 @@
-"""Walking checks: every scenario walks its steps in MuJoCo, converges, keeps its contacts admissible and
-its swing foot off the ground, and agrees with the hybrid model."""
+"""Walking checks: every scenario with a stable orbit (`checks.orbit`, the default) walks its steps in
+MuJoCo, converges, keeps its contacts admissible and its swing foot off the ground, and agrees with the
+hybrid model; every scenario with an unstable one has a hybrid fixed point outside the unit circle and
+does not converge in MuJoCo: it falls or drifts away from that fixed point."""
 
 import numpy as np
 import pytest
 
+from bipedsim import runner
 from bipedsim.scenario import available_scenarios, load_scenario
 from conftest import analysis, walk
 
 pytestmark = pytest.mark.slow
 
+STABLE = tuple(n for n in available_scenarios() if load_scenario(n).orbit == "stable")
+UNSTABLE = tuple(n for n in available_scenarios() if load_scenario(n).orbit == "unstable")
 
-@pytest.fixture(params=available_scenarios())
+
+@pytest.fixture(params=STABLE)
 def walked(request):
     return load_scenario(request.param), walk(request.param)
 
@@ -80,7 +86,7 @@ def compared_modes(robot) -> np.ndarray:
     return np.setdiff1d(np.arange(2 * n), heading + [i + n for i in heading])
 
 
-@pytest.mark.parametrize("name", available_scenarios())
+@pytest.mark.parametrize("name", STABLE)
 def test_mujoco_and_hybrid_eigenvalues_agree(name):
     scenario = load_scenario(name)
     hybrid, mujoco = (analysis(name, engine) for engine in ("hybrid", "mujoco"))
@@ -90,3 +96,46 @@ def test_mujoco_and_hybrid_eigenvalues_agree(name):
     print(f"{name}: eigenvalue magnitudes hybrid {np.round(magnitudes[0], 4)}, MuJoCo {np.round(magnitudes[1], 4)}")
     np.testing.assert_allclose(magnitudes[1], magnitudes[0], atol=scenario.eigenvalue_agreement)
     assert mujoco.fixed_point.max_abs_eigenvalue < 1
+
+
+# ------------------------------------------------------------------------------------------ unstable orbits
+@pytest.mark.parametrize("name", UNSTABLE)
+def test_an_unstable_orbit_has_an_eigenvalue_outside_the_unit_circle(name):
+    """`bipedsim analyze NAME --engine hybrid` finds the orbit (Newton needs no stable walk) and it is unstable."""
+    hybrid = analysis(name, "hybrid")
+    print(f"{name}: hybrid eigenvalue magnitudes {np.round(np.abs(hybrid.fixed_point.eigenvalues[:4]), 4)}, "
+          f"residual {hybrid.fixed_point.residual:.1e}")
+    assert hybrid.fixed_point.residual < 1e-9
+    assert hybrid.fixed_point.max_abs_eigenvalue > 1
+
+
+def drift(name: str, states: np.ndarray) -> np.ndarray:
+    """Each pre-impact state's distance to the hybrid fixed point (max norm)."""
+    return np.abs(states - analysis(name, "hybrid").fixed_point.x).max(axis=1)
+
+
+@pytest.mark.parametrize("name", UNSTABLE)
+def test_an_unstable_orbit_falls_or_drifts_away_in_mujoco(name):
+    """What the eigenvalue predicts: the MuJoCo run from the stated perturbation does not converge, and one of
+    its pre-impact states gets farther than checks.drift from the hybrid fixed point, whether it then falls
+    (the run's verdict says so) or walks on."""
+    scenario, report = load_scenario(name), walk(name)
+    distance = drift(name, np.array([s.pre_impact for s in report.result.steps]))
+    print(f"{name}: {len(distance)} steps, fall: {report.result.fall_reason}; distance to the hybrid fixed point "
+          f"per step {np.round(distance, 3)}")
+    assert not report.verdict.converged
+    assert len(distance) and distance.max() > scenario.drift, "it fell or stopped without leaving the orbit"
+
+
+@pytest.mark.parametrize("name", UNSTABLE)
+def test_an_unstable_orbit_drifts_away_on_the_hybrid_model_too(name):
+    """The rigid model itself, from the same start, leaves its orbit: the instability is the orbit's, not the
+    soft contact's. The distance to the fixed point grows step over step until it passes checks.drift."""
+    scenario = load_scenario(name)
+    built, _, walked_steps, fell = runner.hybrid_walk(scenario)
+    states = np.array([built.robot.section_coordinates(s.q_minus, s.v_minus) for s in walked_steps])
+    distance = drift(name, states)
+    print(f"{name}: hybrid walk of {len(distance)} steps, fall: {fell}; distance per step {np.round(distance, 3)}")
+    assert distance.max() > scenario.drift
+    first = int(np.argmax(distance > scenario.drift))
+    assert distance[first] > 2 * distance[0], "it left the orbit, not only started off it"
