@@ -340,6 +340,51 @@ def cmd_analyze(args) -> int:
     return 0
 
 
+def cmd_optimize(args) -> int:
+    """A periodic HZD gait from the scenario's cold start ([optimize]), its closed-loop eigenvalues, and
+    the gait file that the scenario's controller.gait loads."""
+    import time
+
+    from bipedsim import runner
+    from bipedsim.io.gait_file import write_gait
+    from bipedsim.scenario import load_gait_search
+
+    search = load_gait_search(args.scenario, args.set)
+    out = args.out or search.gait_file
+    if out is None:
+        raise InputError(f"{search.source}: key 'controller.gait': empty, so the gait has nowhere to go; name the "
+                         "file with --out FILE.json")
+    if args.max_eigenvalue is not None and not args.max_eigenvalue > 0:
+        raise InputError(f"--max-eigenvalue {args.max_eigenvalue:g}: expected a positive bound")
+    _writable("--out", str(out))
+    _writable("--json", args.json)
+    start = time.perf_counter()
+
+    def progress(phase: str, iteration: int, values: dict[str, float]) -> None:
+        if not args.quiet:
+            print(f"  {time.perf_counter() - start:7.1f} s  {phase} {iteration:3d}: " +
+                  ", ".join(f"{k} {v:.3g}" for k, v in values.items()), file=sys.stderr, flush=True)
+
+    designed, gait = runner.optimize(search, args.max_eigenvalue, progress, args.minimize_cost)
+    write_gait(out, gait)
+    summary = {"scenario": search.name, "gait_file": str(out), **gait.to_json()}
+    _write_json(args.json, summary)
+    found, seconds = designed.search, designed.seconds
+    rows = [("admissible", f"{'yes' if found.success else 'NO'} ({found.message})"),
+            ("time to solution", ", ".join(f"{k} {v:.1f} s" for k, v in seconds.items()) +
+             f"; {designed.steps_evaluated} hybrid-model steps"),
+            ("speed", f"{gait.speed_mps:.4f} m/s"), ("step length", f"{gait.step_length_m:.4f} m"),
+            ("period", f"{gait.period_s:.4f} s"), ("peak torque", f"{found.gait.peak_torque:.2f} N m"),
+            ("eq. 68 cost", f"{found.cost:.2f} N^2 m s")]
+    rows += [(f"margin: {name}", f"{margin:.4f}") for name, margin in found.margins.items()]
+    rows += [(f"|eigenvalues|, {label}", ", ".join(f"{m:.4f}" for m in magnitudes[:4]))
+             for label, magnitudes in gait.eigenvalues.items()]
+    rows.append(("gait file", str(out)))
+    print(f"{search.name}: HZD gait search from the cold start in [optimize]")
+    print(_table(rows))
+    return 0 if found.success else 1
+
+
 def cmd_sweep(args) -> int:
     """One MuJoCo run per value of a scenario key: does each walk and converge, and how fast?"""
     import os
@@ -619,6 +664,20 @@ def build_parser() -> argparse.ArgumentParser:
                               "prints and writes (--json) the parameter, fixed point, eigenvalues and stability, and "
                               "where the branch changes stability (period doubling, fold, Neimark-Sacker)")
     analyze.set_defaults(func=cmd_analyze)
+
+    optimize = sub.add_parser("optimize", help="search a periodic HZD gait from the scenario's cold start "
+                                               "([optimize]) and write the gait file its controller.gait loads")
+    scenario_args(optimize, "write the gait and the search's numbers as JSON to FILE")
+    optimize.add_argument("--out", metavar="FILE.json", help="where the gait goes (default: the file the scenario's "
+                                                             "controller.gait names)")
+    optimize.add_argument("--max-eigenvalue", type=float, metavar="R",
+                          help="also bound the restricted Poincare map's spectral radius by R (an eigenvalue magnitude, no "
+                               "unit; default: the scenario's optimize.max_eigenvalue; none when that is 0)")
+    optimize.add_argument("--minimize-cost", action="store_true",
+                          help="after the search, minimise eq. 68 (squared torque per step length) under every "
+                               "constraint with scipy's trust-constr (minutes more; on the five-link biped it has not "
+                               "improved on the search's gait, which is then kept)")
+    optimize.set_defaults(func=cmd_optimize)
 
     report = sub.add_parser("report", help="PNG figures of a gait: phase portraits with the fixed point, Poincare "
                                            "eigenvalues, convergence, contact forces, torque use")

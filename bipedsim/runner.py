@@ -14,6 +14,7 @@ from typing import Callable
 
 import numpy as np
 
+from bipedsim.analysis.hzd_gait import DesignedGait, GaitDesign, GaitProblem, design_gait
 from bipedsim.analysis.poincare import FixedPoint, find_fixed_point
 from bipedsim.analysis.verdict import Verdict, judge
 from bipedsim.engines.hybrid import ANALYSIS_TOLERANCE, WALKING_TOLERANCE, HybridModel, HybridStep
@@ -21,10 +22,11 @@ from bipedsim.engines.mujoco import RunResult, Simulation, StepRecord, StopRules
 from bipedsim.engines.mujoco.disturbances import Disturbances
 from bipedsim.engines.mujoco.records import Event
 from bipedsim.errors import Fall, FixedPointError, InputError
+from bipedsim.io.gait_file import GaitFile
 from bipedsim.model.robot import Robot, load_robot
 from bipedsim.model.terrain import Ground
 from bipedsim.numerics import newton
-from bipedsim.scenario import Scenario, load_scenario
+from bipedsim.scenario import GaitSearch, Scenario, load_scenario
 from controllers import CONTROLLERS, Controller
 
 @dataclass
@@ -599,3 +601,38 @@ def hybrid_walk(scenario: Scenario, steps: int | None = None) -> tuple[Setup, Hy
     except Fall as fall:
         return built, model, walked, str(fall)
     return built, model, walked, None
+
+
+def optimize(search: GaitSearch, max_eigenvalue: float | None = None,
+             progress: Callable[[str, int, dict[str, float]], None] | None = None,
+             minimize_cost: bool = False) -> tuple[DesignedGait, GaitFile]:
+    """`bipedsim optimize`: the scenario's gait search (`bipedsim.analysis.hzd_gait.design_gait`) on its
+    ground, and the gait file of the result. `max_eigenvalue` (else the scenario's, 0 for none) bounds
+    the restricted map's spectral radius; `minimize_cost` adds eq. 68's minimisation."""
+    robot = load_robot(search.robot)
+    ground = Ground(slope=math.radians(search.slope_deg), friction=search.friction)
+    placeholder = CONTROLLERS["passive"](robot, {})  # each candidate gait's controller replaces it
+
+    def model(tolerance: float) -> HybridModel:
+        return HybridModel(robot, ground, placeholder, max_step_duration=search.max_step_duration_s,
+                           min_hip_height=search.min_hip_height_m, tolerance=tolerance)
+
+    bound = search.max_eigenvalue if max_eigenvalue is None else max_eigenvalue
+    design = GaitDesign(list(search.outputs), search.phase_function, search.degree, list(search.chart) or None,
+                        dict(search.settings), search.start)
+    problem = GaitProblem(search.speed_mps, search.torque_limit_Nm, search.min_clearance_m, max_eigenvalue=bound or None)
+    designed = design_gait(model(search.tolerance), model(ANALYSIS_TOLERANCE), design, problem, progress, minimize_cost)
+    step, fp = designed.search.gait.step, designed.fixed_point
+    command = " ".join([f"bipedsim optimize {search.name}", *(["--minimize-cost"] if minimize_cost else []),
+                        *([f"--max-eigenvalue {max_eigenvalue:g}"] if max_eigenvalue else [])])
+    gait = GaitFile(
+        robot=robot.name, controller="hzd", params=designed.params,
+        x_minus=dict(zip(robot.section_names, map(float, fp.x))),
+        speed_mps=step.step_length / step.duration, step_length_m=step.step_length, period_s=step.duration,
+        margins=designed.search.margins,
+        eigenvalues={"restricted map, hybrid engine": sorted(map(float, np.abs(designed.restricted_eigenvalues)), reverse=True),
+                     "full state, hybrid engine": sorted(map(float, np.abs(fp.eigenvalues)), reverse=True)},
+        provenance={"command": command, "admissible": designed.search.success,
+                    "message": designed.search.message, "steps_evaluated": designed.steps_evaluated,
+                    "seconds": designed.seconds})
+    return designed, gait

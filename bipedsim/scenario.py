@@ -190,6 +190,29 @@ SCHEMA = {
                        doc="an unstable orbit's run has drifted away when a pre-impact state is farther than this "
                            "from the hybrid fixed point (max norm, rad and rad/s)"),
     },
+    "optimize": {
+        "outputs": Field(list, item=str, default=[],
+                         doc="h0 of the HZD gait `bipedsim optimize` searches for: joints or kinematic functions "
+                             "(empty: the scenario has no gait search)"),
+        "phase_function": Field(str, default="stance_leg_angle", doc="theta, a kinematic function"),
+        "degree": Field(int, default=4, minimum=3, maximum=12, doc="Bezier degree M of the virtual constraints"),
+        "chart": Field(list, item=str, default=[],
+                       doc="kinematic functions charting the zero dynamics on the section, the one the guard "
+                           "fixes first (empty: section coordinates chosen by rank)"),
+        "speed_mps": Field(float, positive=True, default=1.0, doc="target speed, m/s"),
+        "torque_limit_Nm": Field(float, positive=True, default=1.0, doc="bound on every actuator's torque, N m"),
+        "min_clearance_m": Field(float, default=0.0, minimum=0.0, doc="least swing-foot height over the step, m"),
+        "max_eigenvalue": Field(float, default=0.0, minimum=0.0,
+                                doc="bound on the restricted Poincare map's spectral radius (0: none; "
+                                    "--max-eigenvalue overrides it)"),
+        "tolerance": Field(float, default=1e-7, positive=True, maximum=1e-3,
+                           doc="integration tolerance of the search's steps (the analysis uses 1e-11)"),
+        "start": Field(dict, default={},
+                       doc="the cold start's pre-impact state x-, every section coordinate by name, rad and rad/s"),
+        "start_interior": Field(dict, default={}, item=object,
+                                doc="the cold start's interior Bezier coefficients alpha_2 .. alpha_{M-2} by output "
+                                    "(M - 3 each; outputs not named start at 0)"),
+    },
     "convergence": {
         "tolerance": Field(float, default=1e-3, positive=True,
                            doc="step-to-step change of the pre-impact state (max norm) counted as converged"),
@@ -291,24 +314,7 @@ def load_scenario(name: str, overrides: list[str] | None = None) -> Scenario:
         InputError: the file is missing or not TOML, or a key is unknown, missing or invalid; the
             message names the file (or `--set` when an override is at fault) and the key.
     """
-    path = scenario_path(name)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except OSError as exc:
-        raise InputError(f"{path}: cannot be read: {exc.strerror or exc}") from exc
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML: not UTF-8 text (byte {exc.start})") from exc
-    try:
-        raw = tomllib.loads(text)
-    except ValueError as exc:  # TOMLDecodeError, or an integer too long for Python to read
-        raise InputError(f"{path}: not valid TOML: {exc}") from exc
-    source = str(path)
-    if overrides:
-        validate(raw, SCHEMA, source)  # the file itself must be valid before it is overridden
-        raw = apply_overrides(raw, overrides)
-        source = f"{path} with --set {' '.join(overrides)}"
-    values = validate(raw, SCHEMA, source)
-
+    path, raw, values, source = _read(name, overrides)
     robot = load_robot(values["robot"])
     gait_file, gait = _gait(values, robot, path, source)
     controller_class = CONTROLLERS[values["controller"]["type"]]
@@ -363,6 +369,112 @@ def load_scenario(name: str, overrides: list[str] | None = None) -> Scenario:
         drift=values["checks"]["drift"],
         disturbances=_disturbances(values["disturbances"], period, robot, source),
     )
+
+
+def _read(name: str, overrides: list[str] | None) -> tuple[Path, dict, dict, str]:
+    """(path, raw TOML, validated values, source for messages) of a scenario with its overrides."""
+    path = scenario_path(name)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except OSError as exc:
+        raise InputError(f"{path}: cannot be read: {exc.strerror or exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML: not UTF-8 text (byte {exc.start})") from exc
+    try:
+        raw = tomllib.loads(text)
+    except ValueError as exc:  # TOMLDecodeError, or an integer too long for Python to read
+        raise InputError(f"{path}: not valid TOML: {exc}") from exc
+    source = str(path)
+    if overrides:
+        validate(raw, SCHEMA, source)  # the file itself must be valid before it is overridden
+        raw = apply_overrides(raw, overrides)
+        source = f"{path} with --set {' '.join(overrides)}"
+    return path, raw, validate(raw, SCHEMA, source), source
+
+
+@dataclass(frozen=True)
+class GaitSearch:
+    """A scenario's [optimize] table with what the search needs of the rest of it (`bipedsim optimize`)."""
+
+    name: str
+    source: str
+    robot: str
+    slope_deg: float
+    friction: float
+    settings: Mapping[str, Any]
+    """The scenario's own controller.params (epsilon, gains, deadbeat_fraction): the closed loop's."""
+    outputs: tuple[str, ...]
+    phase_function: str
+    degree: int
+    chart: tuple[str, ...]
+    speed_mps: float
+    torque_limit_Nm: float
+    min_clearance_m: float
+    max_eigenvalue: float
+    tolerance: float
+    start: np.ndarray
+    """z0: x- in section order, then the interior coefficients output by output."""
+    gait_file: Path | None
+    """Where the gait goes by default: controller.gait's file, if it names one."""
+    min_hip_height_m: float
+    max_step_duration_s: float
+
+
+def load_gait_search(name: str, overrides: list[str] | None = None) -> GaitSearch:
+    """A scenario's gait search, validated without reading its gait file (the search makes it).
+
+    Raises:
+        InputError: as `load_scenario`, or the scenario has no [optimize] outputs, a start coordinate
+            is missing or unknown, an output or chart function is unknown, or an interior list has
+            the wrong length.
+    """
+    from bipedsim.dynamics.kinematics import FUNCTIONS, kinematic_function
+
+    path, _, values, source = _read(name, overrides)
+    robot, spec = load_robot(values["robot"]), values["optimize"]
+    if values["controller"]["type"] != "hzd" or not spec["outputs"]:
+        raise InputError(f"{source}: key 'optimize.outputs': a gait search needs an HZD controller "
+                         "(controller.type = 'hzd') and its outputs in [optimize]")
+    for key, names in (("outputs", spec["outputs"]), ("chart", spec["chart"])):
+        for function in names:
+            try:
+                kinematic_function(robot, function, f"optimize.{key}")
+            except InputError as exc:
+                raise InputError(f"{source}: {exc}") from None
+    if spec["phase_function"] not in FUNCTIONS:
+        raise InputError(f"{source}: key 'optimize.phase_function': expected one of {', '.join(FUNCTIONS)}; "
+                         f"got {spec['phase_function']!r}")
+    if len(spec["outputs"]) != robot.nu:
+        raise InputError(f"{source}: key 'optimize.outputs': robot '{robot.name}' has {robot.nu} actuators, so it "
+                         f"takes {robot.nu} outputs; got {len(spec['outputs'])}")
+    expected = robot.section_names
+    unknown = sorted(set(spec["start"]) - set(expected))
+    missing = [k for k in expected if k not in spec["start"]]
+    if unknown or missing:
+        key = unknown[0] if unknown else missing[0]
+        raise InputError(f"{source}: key 'optimize.start.{key}': {'unknown' if unknown else 'missing'} coordinate; "
+                         f"robot '{robot.name}' needs {', '.join(expected)}")
+    interior = np.zeros((len(spec["outputs"]), spec["degree"] - 3))
+    for output, coefficients in spec["start_interior"].items():
+        key = f"{source}: key 'optimize.start_interior.{output}'"
+        if output not in spec["outputs"]:
+            raise InputError(f"{key}: not one of optimize.outputs ({', '.join(spec['outputs'])})")
+        if len(coefficients) != spec["degree"] - 3 or not all(isinstance(c, (int, float)) for c in coefficients):
+            raise InputError(f"{key}: expected {spec['degree'] - 3} numbers (degree {spec['degree']} - 3)")
+        interior[spec["outputs"].index(output)] = coefficients
+    own = values["controller"]["params"]
+    settings = validate(own, {k: f for k, f in CONTROLLERS["hzd"].parameters.items() if k in own}, source,
+                        "controller.params.")
+    gait = values["controller"]["gait"]
+    gait_file = (path.parent / gait if gait.endswith(".json") else gait_path(robot.name, gait)) if gait else None
+    return GaitSearch(
+        name=path.stem, source=source, robot=robot.name, slope_deg=values["scene"]["slope_deg"],
+        friction=values["scene"]["friction"], settings=settings, outputs=tuple(spec["outputs"]),
+        phase_function=spec["phase_function"], degree=spec["degree"], chart=tuple(spec["chart"]),
+        speed_mps=spec["speed_mps"], torque_limit_Nm=spec["torque_limit_Nm"], min_clearance_m=spec["min_clearance_m"],
+        max_eigenvalue=spec["max_eigenvalue"], tolerance=spec["tolerance"],
+        start=np.concatenate([[spec["start"][k] for k in expected], interior.ravel()]), gait_file=gait_file,
+        min_hip_height_m=values["stop"]["min_hip_height_m"], max_step_duration_s=values["stop"]["max_step_duration_s"])
 
 
 def _gait(values: dict, robot: Robot, path: Path, source: str) -> tuple[Path | None, GaitFile | None]:

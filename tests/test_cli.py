@@ -1,12 +1,15 @@
 """The `bipedsim` command: its JSON contracts and exit statuses."""
 
 import json
+from pathlib import Path
 import subprocess
 import sys
 
 from bipedsim.cli import main
 from bipedsim.model.robot import available_robots
 from bipedsim.scenario import available_scenarios
+
+ROOT = Path(__file__).resolve().parents[1]
 
 RUN_KEYS = {"scenario", "steps_requested", "steps_completed", "fell", "fall_reason", "converged", "period",
             "poincare_residual", "mean_speed_mps", "mean_step_length_m", "mean_step_width_m",
@@ -152,3 +155,17 @@ def test_a_run_that_fails_on_bad_input_leaves_no_empty_output(tmp_path):
     out = tmp_path / "stress.json"
     assert main(["stress", "compass3d-divider", "push_lateral", "--values", "-1", "--json", str(out)]) == 2
     assert not out.exists()
+
+
+def test_optimize_says_what_is_wrong_with_its_input(tmp_path, capsys):
+    """A scenario without a gait search, a bad bound and a start coordinate missing: exit 2, the message
+    naming the key."""
+    assert main(["optimize", "compass-passive-slope"]) == 2
+    assert "key 'optimize.outputs'" in capsys.readouterr().err
+    assert main(["optimize", "fivelink-hzd-unstable", "--max-eigenvalue", "-1", "--out", str(tmp_path / "g.json")]) == 2
+    assert "--max-eigenvalue -1: expected a positive bound" in capsys.readouterr().err
+    scenario = (ROOT / "scenarios/fivelink-hzd-unstable.toml").read_text().replace("knee_swing = 0.0, dtheta_r", "dtheta_r")
+    path = tmp_path / "missing-start.toml"
+    path.write_text(scenario.replace('gait = "eq70"', f'gait = "{ROOT}/models/five_link/gaits/eq70.json"'))
+    assert main(["optimize", str(path), "--out", str(tmp_path / "g.json")]) == 2
+    assert "key 'optimize.start.knee_swing': missing coordinate" in capsys.readouterr().err

@@ -1,10 +1,8 @@
 """HZD gaits of the five-link biped built from their pre-impact state (bipedsim.analysis.hzd_gait):
-the Bézier end coefficients put both ends of the step on the zero dynamics manifold, and the gait
-search (scripts/five_link_gait.py) finds an admissible periodic gait from a cold start."""
+the Bézier end coefficients put both ends of the step on the zero dynamics manifold, and `bipedsim
+optimize` finds an admissible periodic gait from a cold start."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,10 +10,13 @@ import pytest
 
 from bipedsim.analysis.hzd_gait import GaitBuilder
 from bipedsim.analysis.poincare import find_fixed_point
+from bipedsim.cli import main
 from bipedsim.analysis.zero_dynamics import RestrictedMap
 from bipedsim.engines.hybrid import HybridModel
+from bipedsim.io.gait_file import read_gait
 from bipedsim.model.robot import load_robot
 from bipedsim.model.terrain import Ground
+from bipedsim.scenario import load_scenario
 from controllers import CONTROLLERS
 from controllers.base import ControlInput
 from controllers.hzd import HZDController
@@ -43,19 +44,24 @@ def test_both_ends_of_the_step_lie_on_the_zero_dynamics_manifold():
 
 
 @pytest.mark.slow
-def test_an_admissible_periodic_gait_from_a_cold_start(tmp_path):
-    """From the script's cold start: a gait at 0.41 m/s (the paper's 0.75 leg lengths per second) that
-    repeats its pre-impact state, with every admissibility margin non-negative (normal force and
-    impulse, friction, lift-off, clearance of 1 cm, 20 N m)."""
-    out = tmp_path / "gait.json"
-    done = subprocess.run([sys.executable, str(ROOT / "scripts/five_link_gait.py"), "--json", str(out)],
-                          capture_output=True, text=True, cwd=ROOT, timeout=3000)
-    assert done.returncode == 0, done.stderr
-    gait = json.loads(out.read_text())
-    assert gait["admissible"], gait["message"]
-    assert gait["speed_mps"] == pytest.approx(0.41, rel=1e-6)
-    assert gait["periodicity"] < 1e-6
-    assert min(gait["margins"].values()) > -1e-6, gait["margins"]
+def test_optimize_finds_an_admissible_periodic_gait_from_a_cold_start(tmp_path):
+    """`bipedsim optimize fivelink-hzd-unstable` from its [optimize] cold start: a gait at 0.41 m/s (the
+    paper's 0.75 leg lengths per second) with every admissibility margin non-negative (normal force and
+    impulse, friction, lift-off, 1 cm of clearance, 20 N m), unstable under eq. 70's outputs as in the
+    paper, its restricted eigenvalues the full map's nonzero ones, in a file the scenario walks from."""
+    out, summary = tmp_path / "gait.json", tmp_path / "summary.json"
+    assert main(["optimize", "fivelink-hzd-unstable", "--quiet", "--out", str(out), "--json", str(summary)]) == 0
+    gait = read_gait(out)
+    assert gait.provenance["admissible"], gait.provenance["message"]
+    assert gait.speed_mps == pytest.approx(0.41, rel=1e-6)
+    assert min(gait.margins.values()) > -1e-6, gait.margins
+    restricted = gait.eigenvalues["restricted map, hybrid engine"]
+    full = gait.eigenvalues["full state, hybrid engine"]
+    assert restricted[0] > 1.0
+    np.testing.assert_allclose(restricted, full[:3], atol=2e-3)
+    scenario = load_scenario("fivelink-hzd-unstable", [f"controller.gait={out}", "steps=2"])
+    assert scenario.initial_coordinates["dpitch_stance"] == pytest.approx(gait.x_minus["dpitch_stance"] + 0.001)
+    assert json.loads(summary.read_text())["gait_file"] == str(out)
 
 
 @pytest.mark.slow

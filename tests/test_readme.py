@@ -30,7 +30,11 @@ def test_the_block_names_every_command():
     assert shown == commands, f"commands the README does not show: {commands - shown}"
 
 
-@pytest.mark.parametrize("command", [pytest.param(c, marks=pytest.mark.slow) if "atrias8" in c else c
+SLOW = ("atrias8", "fivelink")
+"""Commands on these scenarios take minutes: the slow tier runs them."""
+
+
+@pytest.mark.parametrize("command", [pytest.param(c, marks=pytest.mark.slow) if any(s in c for s in SLOW) else c
                                      for c in COMMANDS])
 def test_readme_command_runs(command):
     argv = shlex.split(command)

@@ -45,7 +45,7 @@ def test_valid_file_and_defaults(tmp_path):
 
 @pytest.mark.parametrize("old, new, message", [
     ("steps = 10", "steps = 10\nstep = 3", "key 'step': unknown key; valid keys here: description, robot, "
-     "steps, scene, controller, initial_state, sim, stop, analysis, disturbances, checks, convergence"),
+     "steps, scene, controller, initial_state, sim, stop, analysis, disturbances, checks, optimize, convergence"),
     ("steps = 10", "steps = 'ten'", "key 'steps': expected an integer, got 'ten'"),
     ("steps = 10", "steps = -1", "key 'steps': expected a positive number, got -1"),
     ("slope_deg = 3.0", "slope_deg = nan", "key 'scene.slope_deg': expected a finite number, got nan"),
@@ -430,3 +430,20 @@ def test_the_checks_say_which_orbit_a_scenario_expects():
     assert {load_scenario(n).orbit for n in available_scenarios() if n != UNSTABLE} == {"stable"}
     with pytest.raises(InputError, match="key 'checks.orbit': expected one of stable, unstable; got 'chaotic'"):
         load_scenario(UNSTABLE, ["checks.orbit='chaotic'"])
+
+
+def test_a_gait_search_reads_its_cold_start_without_the_gait_file(tmp_path):
+    """`bipedsim optimize`'s input: [optimize] with z0 = (x- in section order, interior coefficients by
+    output), read without opening the gait file it will write; a wrong interior length or an unknown
+    output is an error naming the key."""
+    from bipedsim.scenario import load_gait_search
+
+    search = load_gait_search("fivelink-hzd-unstable", ["controller.gait=nowhere/new.json"])
+    names = load_scenario("fivelink-hzd-unstable").initial_coordinates
+    assert search.start[list(names).index("dpitch_stance")] == pytest.approx(1.2727)
+    assert search.start[16:].tolist() == [0.0] * 5 + [0.6]  # knee_right's mid-step bend, the 6th output
+    assert search.gait_file.name == "new.json" and search.settings == {"deadbeat_fraction": 0.5}
+    with pytest.raises(InputError, match=r"key 'optimize.start_interior.knee_right': expected 1 numbers"):
+        load_gait_search("fivelink-hzd-unstable", ["optimize.start_interior.knee_right=[0.6, 0.1]"])
+    with pytest.raises(InputError, match=r"fivelink-hzd-unstable.toml.*key 'optimize.outputs': robot 'five_link' has no joint 'knee'"):
+        load_gait_search("fivelink-hzd-unstable", ['optimize.outputs=["knee", "a", "b", "c", "d", "e"]'])

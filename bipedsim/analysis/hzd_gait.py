@@ -17,7 +17,7 @@ x- (`GaitStep.periodicity`).
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable
 
 import numpy as np
@@ -26,6 +26,7 @@ from bipedsim.analysis.zero_dynamics import RestrictedMap
 from bipedsim.dynamics.kinematics import FUNCTIONS, Kinematics, kinematic_function
 from bipedsim.engines.hybrid import HybridModel, HybridStep
 from bipedsim.errors import BipedsimError, FixedPointError, InputError
+from controllers.bezier import Bezier
 from controllers.hzd import HZDController
 
 
@@ -144,6 +145,35 @@ def walk_gait_step(builder: GaitBuilder, x_minus: np.ndarray, interior: np.ndarr
                     controller.phase_and_rate(step.q_minus, step.v_minus)[0])
 
 
+def refit_output(robot, params: dict[str, Any], step: HybridStep, old: str, new: str) -> dict[str, Any]:
+    """HZD parameters with output `old` replaced by the kinematic function `new`, its Bézier fitted
+    along a step of the gait (the step's states, the ends' values and slopes kept, least squares in
+    between): the same gait under other outputs, e.g. the paper's fix (sec. 5.5), the swing foot's
+    frontal distance from the centre of mass for the swing hip's roll."""
+    kinematics, f = Kinematics(robot), kinematic_function(robot, new, "outputs")
+    if params.get("phase_function") not in FUNCTIONS:
+        raise InputError("refit_output: the gait's phase must be a kinematic function (phase_function)")
+    theta = FUNCTIONS[params["phase_function"]](robot)
+    span = params["theta_minus"] - params["theta_plus"]
+    s, values, slopes = [], [], []
+    for _, _, states in step.flows:
+        for y in states:
+            kinematics.update(y[:robot.nq], y[robot.nq:])
+            (th, g_th, _), (value, g_f, _) = theta(kinematics), f(kinematics)
+            v = y[robot.nq:]
+            s.append((th - params["theta_plus"]) / span)
+            values.append(value)
+            slopes.append((g_f @ v) / (g_th @ v) * span)
+    degree = len(params["bezier"][0]) - 1
+    fit = Bezier.fit(np.array(s), np.array(values), degree, end_slopes=(slopes[0], slopes[-1]))
+    outputs, bezier = list(params["outputs"]), [list(b) for b in params["bezier"]]
+    if old not in outputs:
+        raise InputError(f"refit_output: '{old}' is not one of the gait's outputs ({', '.join(outputs)})")
+    row = outputs.index(old)
+    outputs[row], bezier[row] = new, fit.alpha[0].tolist()
+    return {**params, "outputs": outputs, "bezier": bezier}
+
+
 def margin_scale(name: str, weight: float) -> float:
     """The scale that makes an admissibility margin (its name says its kind) comparable with the others
     as a constraint: forces by the robot's weight (N), impulses by the weight times 0.1 s, lift-off
@@ -163,6 +193,9 @@ class GaitProblem:
     torque_limit: float
     min_clearance: float = 0.0
     min_theta_rate: float = 0.05
+    max_eigenvalue: float | None = None
+    """Bound on the restricted Poincaré map's spectral radius (`GaitOptimizer.restricted_eigenvalues`),
+    or None for none."""
 
 
 @dataclass
@@ -197,10 +230,33 @@ class GaitOptimizer:
     """Steps kept, per decision variable, most recent first: one iteration's finite-difference points
     and its trial point (every step keeps its flows, about 20 kB on the five-link biped)."""
 
-    def __init__(self, builder: GaitBuilder, problem: GaitProblem, z0: np.ndarray):
+    RESIDUAL_TOLERANCE = 1e-7
+    """`admissible_gait` stops when every residual is below this, a tenth of the admissibility tolerance:
+    the search's steps, integrated to 1e-7, leave the residuals a floor of about 1e-8 on which least
+    squares' own tests would go on for iterations that change nothing."""
+    EIGENVALUE_TOLERANCE = 1e-10
+    """Integration tolerance of the steps behind `restricted_eigenvalues`."""
+    EIGENVALUE_STEP = 1e-6
+    """Central-difference step of the restricted map's Jacobian in its chart: the five-link biped's map
+    is so curved that steps of 1e-5 move its eigenvalues by 0.05 (1.171, 0.968 against 1.157, 0.913
+    at 1e-6 on gaits/eq70.json)."""
+    EIGENVALUE_TARGET_MARGIN = 0.02
+    """How far inside max_eigenvalue the search aims: a least-squares residual that is zero once the
+    bound holds stops on the boundary's outside, so it aims at the bound less this."""
+    EIGENVALUE_WEIGHT = 1e-2
+    """Weight of the bound's residual against the constraints' (of order 1): small, so that least
+    squares cannot buy a smaller spectral radius with a gait that is not periodic (the linearisation
+    of a map at a point that is not its fixed point); within the constraints' null space a Gauss-Newton
+    step does not depend on the weight."""
+    EIGENVALUE_GRADIENT_STEP = 1e-3
+    """Forward-difference step of the spectral radius's gradient in z (it carries the Jacobian's error
+    of about EIGENVALUE_TOLERANCE / EIGENVALUE_STEP = 1e-4, so a smaller one would differentiate noise)."""
+
+    def __init__(self, builder: GaitBuilder, problem: GaitProblem, z0: np.ndarray, chart: list[str] | None = None):
         self.builder, self.problem = builder, problem
         self.robot, self.model = builder.robot, builder.model
         self._cache: OrderedDict[bytes, GaitStep | None] = OrderedDict()
+        self._eigenvalues: OrderedDict[bytes, np.ndarray | None] = OrderedDict()
         self._cache_size = self.CACHED_STEPS_PER_VARIABLE * (len(z0) + 1)
         self.evaluations = 0
         self._weight = self.robot.mass * 9.81
@@ -208,10 +264,13 @@ class GaitOptimizer:
         if first is None:
             raise FixedPointError("the optimiser's starting gait falls within its first step: " + self._last_fall)
         x0, interior0 = self.split(z0)
-        rho = RestrictedMap(self.model, builder.controller(x0, interior0), x0)
-        n = len(self.robot.section_names) // 2
-        self.periodic = [*rho.free[1:], *(n + i for i in rho.free)]
-        """Section indices whose periodicity is the zero dynamics' (the restricted map's coordinates)."""
+        self.chart = chart
+        self._rho = RestrictedMap(self.model, builder.controller(x0, interior0), x0, chart)
+        """The restricted map at z0: its chart's coordinates are the zero dynamics' whose periodicity counts."""
+        self._eigenvalue_model = HybridModel(self.robot, self.model.ground, self.model.controller,
+                                             tolerance=self.EIGENVALUE_TOLERANCE,
+                                             max_step_duration=self.model.max_step_duration,
+                                             min_hip_height=self.model.min_hip_height)
         self.inequality_names = list(self.margins(first))
 
     def split(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
@@ -255,9 +314,10 @@ class GaitOptimizer:
         guard = self.model.guard_value(self.model.section, np.concatenate([q, v])) / 0.01
         gait = self.step(z)
         if gait is None:
-            return np.full(len(self.periodic) + 3, 1.0)
+            return np.full(self._rho.dimension + 3, 1.0)
         speed = gait.step.step_length / gait.step.duration
-        return np.concatenate([gait.periodicity[self.periodic], [gait.end_phase - 1.0, guard,
+        periodicity = self._rho.coordinates(gait.x_next) - self._rho.coordinates(gait.x_minus)
+        return np.concatenate([periodicity, [gait.end_phase - 1.0, guard,
                                (speed - self.problem.target_speed) / self.problem.target_speed]])
 
     def inequality(self, z: np.ndarray) -> np.ndarray:
@@ -272,29 +332,88 @@ class GaitOptimizer:
         gait = self.step(z)
         return 1e6 if gait is None else gait.torque_integral / gait.step.step_length
 
-    def admissible_gait(self, z0: np.ndarray, progress: Callable[[str, int, float, float], None] | None = None,
-                        max_evaluations: int = 40) -> OptimizedGait:
+    def restricted_eigenvalues(self, z: np.ndarray) -> np.ndarray | None:
+        """Eigenvalues of the restricted Poincaré map's Jacobian (Theorem 15; `RestrictedMap` in the
+        optimiser's chart) at the candidate's x-, under its controller with the deadbeat correction on
+        (the builder's `deadbeat_fraction`, else 0.5): central differences of EIGENVALUE_STEP at
+        EIGENVALUE_TOLERANCE. At a periodic gait they are the gait's; elsewhere those of the map
+        linearised at x-. None where a step falls."""
+        key = np.asarray(z, float).tobytes()
+        if key not in self._eigenvalues:
+            x, interior = self.split(z)
+            params = self.builder.params(x, interior)
+            params["deadbeat_fraction"] = params.get("deadbeat_fraction") or 0.5
+            model = self._eigenvalue_model
+            model.controller = HZDController(self.robot, params)
+            try:
+                rho = RestrictedMap(model, model.controller, x, self.chart)
+                c, h = rho.coordinates(x), self.EIGENVALUE_STEP
+                J = np.column_stack([(rho(c + h * e) - rho(c - h * e)) / (2 * h) for e in np.eye(len(c))])
+                self._eigenvalues[key] = np.linalg.eigvals(J)
+            except BipedsimError:
+                self._eigenvalues[key] = None
+            if len(self._eigenvalues) > self._cache_size:
+                self._eigenvalues.popitem(last=False)
+        return self._eigenvalues[key]
+
+    def eigenvalue_margin(self, z: np.ndarray) -> float:
+        """max_eigenvalue less the restricted map's spectral radius (-1, a spectral radius of
+        max_eigenvalue + 1, where a step falls)."""
+        eigenvalues = self.restricted_eigenvalues(z)
+        return -1.0 if eigenvalues is None else self.problem.max_eigenvalue - float(np.abs(eigenvalues).max())
+
+    def admissible_gait(self, z0: np.ndarray, progress: Callable[[str, int, dict[str, float]], None] | None = None,
+                        max_iterations: int = 100) -> OptimizedGait:
         """An admissible periodic gait at the target speed near z0: trust-region least squares (scipy's
-        `least_squares`) on the equalities and the violated inequalities, at most `max_evaluations`
-        residuals per variable. `progress(phase, iteration, cost, largest violation)` now and then."""
+        `least_squares`) on the equalities and the violated inequalities, at most `max_iterations`
+        iterations. With `problem.max_eigenvalue`, a violated bound
+        on the restricted map's spectral radius is one more residual, its gradient by forward
+        differences of EIGENVALUE_GRADIENT_STEP (the others' by steps of 1e-6).
+        `progress(phase, iteration, {quantity: value})` once per Jacobian."""
         from scipy.optimize import least_squares
 
         tick = progress or (lambda *args: None)
-        evaluations = [0]
+        bound = self.problem.max_eigenvalue
+        iteration = [0]
+
+        def constraints(z: np.ndarray) -> np.ndarray:
+            return np.concatenate([self.equality(z), np.minimum(self.inequality(z), 0.0)])
+
+        def aimed(z: np.ndarray) -> float:
+            return self.EIGENVALUE_WEIGHT * min(self.eigenvalue_margin(z) - self.EIGENVALUE_TARGET_MARGIN, 0.0)
 
         def residual(z: np.ndarray) -> np.ndarray:
-            evaluations[0] += 1
-            r = np.concatenate([self.equality(z), np.minimum(self.inequality(z), 0.0)])
-            if evaluations[0] % (len(z) + 1) == 0:
-                tick("admissible gait", evaluations[0] // (len(z) + 1), float("nan"), float(np.abs(r).max()))
-            return r
+            r = constraints(z)
+            return r if bound is None else np.append(r, aimed(z))
 
-        found = least_squares(residual, z0, method="trf", diff_step=1e-6, xtol=1e-10, ftol=1e-12, gtol=1e-12,
-                              max_nfev=max_evaluations * (len(z0) + 1))
-        return self._result(found.x, 0, f"least squares: {found.message}")
+        def jacobian(z: np.ndarray) -> np.ndarray:
+            base, steps = constraints(z), 1e-6 * np.maximum(1.0, np.abs(z))
+            J = np.column_stack([(constraints(z + h * e) - base) / h for h, e in zip(steps, np.eye(len(z)))])
+            iteration[0] += 1
+            report = {"largest violation": float(np.abs(base).max())}
+            if bound is not None:
+                margin, h = aimed(z), self.EIGENVALUE_GRADIENT_STEP
+                row = np.zeros(len(z)) if margin == 0 else np.array(
+                    [(aimed(z + h * e) - margin) / h for e in np.eye(len(z))])
+                J = np.vstack([J, row])
+                report["spectral radius"] = bound - self.eigenvalue_margin(z)
+            tick("admissible gait", iteration[0], report)
+            return J
+
+        def stop(intermediate_result) -> None:
+            if np.abs(intermediate_result.fun).max() < self.RESIDUAL_TOLERANCE or iteration[0] >= max_iterations:
+                raise StopIteration
+
+        found = least_squares(residual, z0, jac=jacobian, method="trf", xtol=1e-10, ftol=1e-12, gtol=1e-12,
+                              callback=stop)
+        message = found.message
+        if found.status == -2:
+            message = (f"every residual below {self.RESIDUAL_TOLERANCE:g}" if np.abs(found.fun).max() < self.RESIDUAL_TOLERANCE
+                       else f"{max_iterations} iterations")
+        return self._result(found.x, iteration[0], f"least squares: {message}")
 
     def solve(self, z0: np.ndarray, max_iterations: int = 60,
-              progress: Callable[[str, int, float, float], None] | None = None) -> OptimizedGait:
+              progress: Callable[[str, int, dict[str, float]], None] | None = None) -> OptimizedGait:
         """Eq. 68 from z0: `admissible_gait`, then scipy's trust-region SQP (`trust-constr`, BFGS
         Hessians, finite-difference gradients) under every constraint from there; the first phase's
         gait is kept where the second ends on one that is not admissible or costs more.
@@ -307,7 +426,7 @@ class GaitOptimizer:
 
         def callback(z: np.ndarray, state) -> bool:
             iteration[0] += 1
-            tick("eq. 68", iteration[0], float(state.fun), float(state.constr_violation))
+            tick("eq. 68", iteration[0], {"cost": float(state.fun), "largest violation": float(state.constr_violation)})
             return False
 
         result = minimize(self.objective, first.z, method="trust-constr", jac="2-point", hess=BFGS(),
@@ -324,9 +443,88 @@ class GaitOptimizer:
         gait = self.step(z)
         if gait is None:
             raise FixedPointError(f"the optimiser ended on a gait that falls ({message})")
-        return OptimizedGait(z, gait, self.margins(gait), self.objective(z), iterations, self.evaluations,
+        margins = self.margins(gait)
+        if self.problem.max_eigenvalue is not None:
+            margins["restricted spectral radius below the bound"] = self.eigenvalue_margin(z)
+        return OptimizedGait(z, gait, margins, self.objective(z), iterations, self.evaluations,
                              self._admissible(z), message)
 
     def _admissible(self, z: np.ndarray, tolerance: float = 1e-6) -> bool:
-        """Every equality within `tolerance` and every inequality above -`tolerance`."""
-        return bool(np.abs(self.equality(z)).max() < tolerance and self.inequality(z).min() > -tolerance)
+        """Every equality within `tolerance` and every inequality (the eigenvalue bound too, when set)
+        above -`tolerance`."""
+        bounded = self.problem.max_eigenvalue is None or self.eigenvalue_margin(z) > -tolerance
+        return bool(np.abs(self.equality(z)).max() < tolerance and self.inequality(z).min() > -tolerance and bounded)
+
+
+@dataclass(frozen=True)
+class GaitDesign:
+    """What a gait search starts from besides its problem: the virtual constraints' outputs, phase
+    function and Bézier degree, the zero dynamics' chart (`RestrictedMap`), the HZD controller's other
+    settings, and the starting decision vector z0 = (x-, interior coefficients)."""
+
+    outputs: list[str]
+    phase_function: str
+    degree: int
+    chart: list[str] | None
+    settings: dict[str, Any]
+    z0: np.ndarray
+
+
+@dataclass
+class DesignedGait:
+    """`design_gait`'s result: the search's gait, the HZD parameters of the closed loop (the design's
+    settings, deadbeat correction included), its fixed point at the analysis tolerance, the
+    restricted and full-state eigenvalues there, and the seconds each part took."""
+
+    search: OptimizedGait
+    params: dict[str, Any]
+    fixed_point: Any
+    """The full-state `FixedPoint` of the closed loop on the hybrid engine."""
+    restricted_eigenvalues: np.ndarray
+    seconds: dict[str, float]
+    steps_evaluated: int
+    """Hybrid-model steps the search walked (the eigenvalue bound's return maps not counted)."""
+
+
+def design_gait(model: HybridModel, analysis_model: HybridModel, design: GaitDesign, problem: GaitProblem,
+                progress: Callable[[str, int, dict[str, float]], None] | None = None,
+                minimize_cost: bool = False) -> DesignedGait:
+    """A periodic HZD gait from a cold start (tutorial sec. 5.4), then its closed-loop analysis.
+
+    The search (on `model`, whose controller it replaces, with the correction off: the gait's ends are
+    on Z by construction) is `GaitOptimizer.admissible_gait` without the eigenvalue bound, then, with
+    `problem.max_eigenvalue`, again from there with it (with `minimize_cost`, the first is
+    `GaitOptimizer.solve`: eq. 68 after the search). The bound's gradient costs a restricted
+    map's Jacobian per variable: only near a periodic gait is it worth that. The analysis, on
+    `analysis_model` (the same robot and ground at the analysis tolerance), runs the gait under the
+    design's settings: the full-state fixed point and eigenvalues by Newton from the search's x-, and
+    the restricted map's (Theorem 15) in the design's chart.
+
+    Raises:
+        FixedPointError: the start falls within its first step, or Newton fails on the closed loop.
+    """
+    from time import perf_counter
+
+    from bipedsim.analysis.poincare import find_fixed_point
+
+    seconds: dict[str, float] = {}
+    start = perf_counter()
+    builder = GaitBuilder(model, design.outputs, design.phase_function, design.degree,
+                          settings={**design.settings, "deadbeat_fraction": 0.0})
+    optimizer = GaitOptimizer(builder, replace(problem, max_eigenvalue=None), design.z0, design.chart)
+    search = (optimizer.solve if minimize_cost else optimizer.admissible_gait)(design.z0, progress=progress)
+    seconds["search"], steps = perf_counter() - start, optimizer.evaluations
+    if problem.max_eigenvalue is not None:
+        optimizer = GaitOptimizer(builder, problem, search.z, design.chart)
+        search = optimizer.admissible_gait(search.z, progress)
+        seconds["eigenvalue bound"] = perf_counter() - start - seconds["search"]
+        steps += optimizer.evaluations
+    start = perf_counter()
+    x, interior = optimizer.split(search.z)
+    params = {**builder.params(x, interior), **design.settings}
+    analysis_model.controller = HZDController(model.robot, params)
+    fixed_point = find_fixed_point(analysis_model.return_map, x, step=1e-6, neutral=model.robot.neutral_section_index)
+    rho = RestrictedMap(analysis_model, analysis_model.controller, fixed_point.x, design.chart)
+    restricted = find_fixed_point(rho, rho.coordinates(fixed_point.x), step=1e-6)
+    seconds["analysis"] = perf_counter() - start
+    return DesignedGait(search, params, fixed_point, restricted.eigenvalues, seconds, steps)
