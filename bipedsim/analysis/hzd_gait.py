@@ -234,6 +234,10 @@ class GaitOptimizer:
     """`admissible_gait` stops when every residual is below this, a tenth of the admissibility tolerance:
     the search's steps, integrated to 1e-7, leave the residuals a floor of about 1e-8 on which least
     squares' own tests would go on for iterations that change nothing."""
+    INEQUALITY_TARGET = 1e-4
+    """The scaled margin `admissible_gait` asks of every inequality: a gait on a constraint's boundary
+    (the impulse's friction, the trailing foot's lift-off are where this one ends) would fail the
+    admissibility check of `analyze` by rounding, so it aims just inside."""
     EIGENVALUE_TOLERANCE = 1e-10
     """Integration tolerance of the steps behind `restricted_eigenvalues`."""
     EIGENVALUE_STEP = 1e-6
@@ -377,7 +381,7 @@ class GaitOptimizer:
         iteration = [0]
 
         def constraints(z: np.ndarray) -> np.ndarray:
-            return np.concatenate([self.equality(z), np.minimum(self.inequality(z), 0.0)])
+            return np.concatenate([self.equality(z), np.minimum(self.inequality(z) - self.INEQUALITY_TARGET, 0.0)])
 
         def aimed(z: np.ndarray) -> float:
             return self.EIGENVALUE_WEIGHT * min(self.eigenvalue_margin(z) - self.EIGENVALUE_TARGET_MARGIN, 0.0)
