@@ -242,8 +242,8 @@ class GaitOptimizer:
     """Integration tolerance of the steps behind `restricted_eigenvalues`."""
     EIGENVALUE_STEP = 1e-6
     """Central-difference step of the restricted map's Jacobian in its chart: the five-link biped's map
-    is so curved that steps of 1e-5 move its eigenvalues by 0.05 (1.171, 0.968 against 1.157, 0.913
-    at 1e-6 on gaits/eq70.json)."""
+    is so curved that steps of 1e-5 already change its eigenvalues in the second decimal
+    (models/five_link/README.md)."""
     EIGENVALUE_TARGET_MARGIN = 0.02
     """How far inside max_eigenvalue the search aims: a least-squares residual that is zero once the
     bound holds stops on the boundary's outside, so it aims at the bound less this."""
