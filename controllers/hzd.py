@@ -8,7 +8,10 @@ combination of joints, or a kinematic function such as the stance leg's sagittal
 correction of Morris & Grizzle (tutorial sec. 5.3, eq. 62): at each impact it takes the post-impact
 output error and its derivative and blends them to zero by `deadbeat_fraction` of the step, so the
 post-impact state lies on the zero dynamics manifold and that manifold is hybrid invariant
-(Theorem 15). The feedback is eq. 57-58,
+(Theorem 15). An event-based update (Hamed & Grizzle, IEEE T-RO 2014) may then stabilise an orbit
+that the outputs leave unstable: at each footstrike the end of one output's next step (e.g. the swing
+hip's roll, where the foot lands) moves by a linear function of the pre-impact state's deviation from
+the gait's, which vanishes on the orbit. The feedback is eq. 57-58,
 
     u = (L_g L_f h)^-1 (-L_f^2 h - K_p / eps^2 y - K_d / eps dy/dt),
 
@@ -48,6 +51,11 @@ class HZDController(Controller):
         "kd": Field(float, default=2.0, positive=True, doc="K_d of eq. 57"),
         "deadbeat_fraction": Field(float, default=0.5, minimum=0.0, maximum=1.0,
                                    doc="share of the step over which the post-impact correction fades (0: none)"),
+        "event_output": Field(str, default="", doc="the output whose end of step the event-based update moves "
+                                                   "(module doc; empty: no update)"),
+        "event_gains": Field(dict, default={}, doc="the update's gains by section coordinate, rad per rad or rad/s"),
+        "x_minus": Field(dict, default={}, doc="the gait's pre-impact state by section coordinate, the update's "
+                                               "reference (bipedsim optimize writes it), rad and rad/s"),
     }
 
     def __init__(self, robot, params):
@@ -75,10 +83,33 @@ class HZDController(Controller):
                 iq, iv = robot.parameter_joint(joint, f"controller.params.phase.{joint}")
                 c_q[iq], c_v[iv] = coefficient, coefficient
             self._theta = lambda k: (float(c_q @ k.q), c_v, 0.0)
-        self.bezier = Bezier(np.array(p["bezier"]))
+        self._alpha = np.array(p["bezier"], dtype=float)
+        self.bezier = Bezier(self._alpha)
+        self._event = self._event_update(robot, p)
         self._span = p["theta_minus"] - p["theta_plus"]
         self._correction = np.zeros((2, len(p["outputs"])))  # post-impact (error, d error / ds)
         self.reset()
+
+    @staticmethod
+    def _event_update(robot, p) -> tuple[int, np.ndarray, np.ndarray] | None:
+        """(output row, gains, reference) over the section coordinates, or None without an update."""
+        if not p["event_gains"] and not p["event_output"]:
+            return None
+        if p["event_output"] not in p["outputs"]:
+            raise InputError(f"key 'controller.params.event_output': expected one of the outputs "
+                             f"({', '.join(p['outputs'])}); got {p['event_output']!r}")
+        names = robot.section_names
+        for key, table in (("event_gains", p["event_gains"]), ("x_minus", p["x_minus"])):
+            unknown = sorted(set(table) - set(names))
+            if unknown:
+                raise InputError(f"key 'controller.params.{key}.{unknown[0]}': not a section coordinate of robot "
+                                 f"'{robot.name}' ({', '.join(names)})")
+        missing = [n for n in names if n not in p["x_minus"]]
+        if missing:
+            raise InputError(f"key 'controller.params.x_minus.{missing[0]}': missing; the event-based update needs "
+                             "the gait's whole pre-impact state as its reference")
+        gains = np.array([p["event_gains"].get(n, 0.0) for n in names])
+        return p["outputs"].index(p["event_output"]), gains, np.array([p["x_minus"][n] for n in names])
 
     # ------------------------------------------------------------------------ outputs
     def phase_and_rate(self, q: np.ndarray, v: np.ndarray):
@@ -133,6 +164,17 @@ class HZDController(Controller):
     def reset(self) -> None:
         self._correction[:] = 0.0
         self._s0 = 0.0  # s at the last impact: where the correction starts
+        self.bezier = Bezier(self._alpha)
+
+    def on_impact(self, x: ControlInput) -> None:
+        """Event-based update (module doc): the next step's end of `event_output` moves by
+        sum gain_i (x-_i - x_minus_i), its last two Bézier coefficients shifted alike."""
+        if self._event is None:
+            return
+        row, gains, reference = self._event
+        alpha = self._alpha.copy()
+        alpha[row, -2:] += gains @ (self.robot.section_coordinates(x.q, x.v) - reference)
+        self.bezier = Bezier(alpha)
 
     def on_footstrike(self, x: ControlInput) -> None:
         """Deadbeat correction: the post-impact output error and its phase derivative (eq. 62)."""

@@ -10,9 +10,10 @@ import pytest
 
 from bipedsim.analysis.hzd_gait import GaitBuilder
 from bipedsim.analysis.poincare import find_fixed_point
-from bipedsim.cli import main
 from bipedsim.analysis.zero_dynamics import RestrictedMap
+from bipedsim.cli import main
 from bipedsim.engines.hybrid import HybridModel
+from bipedsim.errors import InputError
 from bipedsim.io.gait_file import read_gait
 from bipedsim.model.robot import load_robot
 from bipedsim.model.terrain import Ground
@@ -86,3 +87,30 @@ def test_the_restricted_map_in_the_stance_leg_chart_has_the_full_maps_nonzero_ei
     np.testing.assert_allclose(restricted_magnitudes, full_magnitudes[:3], atol=2e-3)
     assert full_magnitudes[3] < 1e-3
     assert np.abs(rho.lift(restricted.x) - full.x).max() < 1e-6
+
+
+def test_the_event_based_update_moves_the_next_steps_end_by_the_deviation_and_nothing_on_the_orbit():
+    """HZD `event_output`/`event_gains` (Hamed & Grizzle 2014): at the gait's own x- the Bézier stays;
+    0.1 rad/s more torso roll rate with a gain of -0.02 moves the swing hip roll's last two coefficients
+    by -0.002 rad (its end value, not its end slope); a reset restores them; bad keys are errors."""
+    robot = load_robot("five_link")
+    gait = read_gait(ROOT / "models/five_link/gaits/eq70.json")
+    params = {**gait.params, "event_output": "hip_roll_right", "event_gains": {"dtheta_r": -0.02}}
+    controller = HZDController(robot, params)
+    model = HybridModel(robot, Ground(0.0, 1.0), controller)
+    x = np.array([gait.params["x_minus"][n] for n in robot.section_names])
+    alpha = np.array(gait.params["bezier"])
+    for dx, shift in ((0.0, 0.0), (0.1, -0.002)):
+        x_dev = x.copy()
+        x_dev[robot.section_names.index("dtheta_r")] += dx
+        q, v = model.state(x_dev)
+        controller.on_impact(ControlInput(0.0, q, v, "left", 0, 0.0, model.section))
+        expected = alpha.copy()
+        expected[3, -2:] += shift
+        np.testing.assert_allclose(controller.bezier.alpha, expected, atol=1e-12)
+    controller.reset()
+    np.testing.assert_array_equal(controller.bezier.alpha, alpha)
+    with pytest.raises(InputError, match="event_output': expected one of the outputs"):
+        HZDController(robot, {**params, "event_output": "knee"})
+    with pytest.raises(InputError, match=r"x_minus.theta_r': missing"):
+        HZDController(robot, {**params, "x_minus": {}})

@@ -79,8 +79,9 @@ class GaitBuilder:
         return q, v, robot.mirror.q(q), robot.mirror.v(v_plus)
 
     def params(self, x_minus: np.ndarray, interior: np.ndarray | None = None) -> dict[str, Any]:
-        """HZD controller parameters of the gait through x- (module doc); `interior`: the coefficients
-        alpha_2 .. alpha_{M-2}, (outputs, M - 3), for M > 3."""
+        """HZD controller parameters of the gait through x- (module doc), x- among them (the reference of
+        an event-based update); `interior`: the coefficients alpha_2 .. alpha_{M-2}, (outputs, M - 3),
+        for M > 3."""
         q, v, q_plus, v_plus = self.post_impact(x_minus)
         end, start = self.boundary(q, v), self.boundary(q_plus, v_plus)
         span, M = end.theta - start.theta, self.degree
@@ -91,7 +92,8 @@ class GaitBuilder:
         if M > 3:
             alpha[:, 2:M - 1] = np.asarray(interior).reshape(len(self.outputs), M - 3)
         return {**self.settings, "outputs": self.outputs, "phase_function": self.phase_function,
-                "theta_plus": start.theta, "theta_minus": end.theta, "bezier": alpha.tolist()}
+                "theta_plus": start.theta, "theta_minus": end.theta, "bezier": alpha.tolist(),
+                "x_minus": dict(zip(self.robot.section_names, map(float, x_minus)))}
 
     def controller(self, x_minus: np.ndarray, interior: np.ndarray | None = None) -> HZDController:
         return HZDController(self.robot, self.params(x_minus, interior))
@@ -528,6 +530,7 @@ def design_gait(model: HybridModel, analysis_model: HybridModel, design: GaitDes
     params = {**builder.params(x, interior), **design.settings}
     analysis_model.controller = HZDController(model.robot, params)
     fixed_point = find_fixed_point(analysis_model.return_map, x, step=1e-6, neutral=model.robot.neutral_section_index)
+    params["x_minus"] = dict(zip(model.robot.section_names, map(float, fixed_point.x)))  # the orbit's, to 1e-11
     rho = RestrictedMap(analysis_model, analysis_model.controller, fixed_point.x, design.chart)
     restricted = find_fixed_point(rho, rho.coordinates(fixed_point.x), step=1e-6)
     seconds["analysis"] = perf_counter() - start
