@@ -36,7 +36,7 @@ from bipedsim.errors import InputError, ModelError
 from bipedsim.io.gait_file import GaitFile, available_gaits, gait_path, read_gait
 from bipedsim.model.robot import Robot, available_robots, load_robot
 from bipedsim.model.terrain import GROUND, MAX_GRID_NODES, SECTION_FRAMES, WORLD, Ground, Terrain
-from bipedsim.schema import Field, validate
+from bipedsim.schema import Field, read_text, validate
 from controllers import CONTROLLERS
 
 SECTIONS = ("pre_impact", "post_impact")
@@ -374,12 +374,7 @@ def load_scenario(name: str, overrides: list[str] | None = None) -> Scenario:
 def _read(name: str, overrides: list[str] | None) -> tuple[Path, dict, dict, str]:
     """(path, raw TOML, validated values, source for messages) of a scenario with its overrides."""
     path = scenario_path(name)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except OSError as exc:
-        raise InputError(f"{path}: cannot be read: {exc.strerror or exc}") from exc
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML: not UTF-8 text (byte {exc.start})") from exc
+    text = read_text(path, "TOML")
     try:
         raw = tomllib.loads(text)
     except ValueError as exc:  # TOMLDecodeError, or an integer too long for Python to read

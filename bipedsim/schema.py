@@ -62,6 +62,20 @@ _KIND_NAMES = {
 }
 
 
+def read_text(path, kind: str) -> str:
+    """A file's UTF-8 text, `kind` (e.g. 'TOML') naming what it should hold in the error.
+
+    Raises:
+        InputError: the file cannot be read or is not UTF-8 text; the message names the file.
+    """
+    try:
+        return path.read_bytes().decode("utf-8")
+    except OSError as exc:
+        raise InputError(f"{path}: cannot be read: {exc.strerror or exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: not valid {kind}: not UTF-8 text (byte {exc.start})") from exc
+
+
 def _finite_number(value: Any) -> bool:
     if not isinstance(value, (int, float)) or isinstance(value, bool):
         return False

@@ -40,28 +40,21 @@ def test_gradient_and_drift_match_finite_differences(five_link, name, seed):
     assert drift == pytest.approx(curvature, abs=1e-5)
 
 
-def test_the_stance_leg_angle_is_the_hip_ahead_of_the_foot(five_link):
-    """Straight legs tilted forward by the stance hip's pitch: the angle is minus that pitch (a positive
-    hip pitch swings the foot back, the hip ahead of it), eq. 71's theta."""
+@pytest.mark.parametrize("function, joint, angle, expected", [
+    ("stance_leg_angle", "pitch_stance", 0.2, 0.2),
+    ("stance_leg_roll", "roll_stance", 0.1, -0.1),
+])
+def test_the_stance_leg_angles_are_where_the_hip_is_from_the_foot(five_link, function, joint, angle, expected):
+    """Straight legs, the torso upright, one stance hip joint turned. A positive hip pitch swings the foot
+    back, the hip ahead of it: the sagittal angle (eq. 71's theta) is that pitch. A positive hip roll
+    swings the leg out to the left, the hip to the right of the foot: the frontal angle is minus it."""
     robot = five_link
     x = np.zeros(16)
-    x[robot.section_names.index("pitch_stance")] = 0.2
+    x[robot.section_names.index(joint)] = angle
     q, v = robot.state_from_section(x)
     k = Kinematics(robot)
     k.update(q, v)
-    assert FUNCTIONS["stance_leg_angle"](robot)(k)[0] == pytest.approx(0.2, abs=1e-12)
-
-
-def test_the_stance_leg_roll_is_the_hips_lateral_lean(five_link):
-    """Straight legs, the torso upright, the stance hip rolled by 0.1 rad: the hip leans 0.1 rad to the
-    right of the foot (a positive roll swings the leg out to the left), so the angle is -0.1."""
-    robot = five_link
-    x = np.zeros(16)
-    x[robot.section_names.index("roll_stance")] = 0.1
-    q, v = robot.state_from_section(x)
-    k = Kinematics(robot)
-    k.update(q, v)
-    assert FUNCTIONS["stance_leg_roll"](robot)(k)[0] == pytest.approx(-0.1, abs=1e-12)
+    assert FUNCTIONS[function](robot)(k)[0] == pytest.approx(expected, abs=1e-12)
 
 
 def test_an_unknown_output_names_the_joints_and_functions(five_link):

@@ -31,7 +31,7 @@ import numpy as np
 
 from bipedsim import MODELS_DIR
 from bipedsim.errors import InputError
-from bipedsim.schema import Field, validate
+from bipedsim.schema import Field, read_text, validate
 
 FORMAT = "bipedsim-gait/1"
 """The format tag of the files this module reads and writes."""
@@ -148,12 +148,7 @@ def read_gait(path: str | Path) -> GaitFile:
             missing, unknown or of the wrong type; the message names the file and the key.
     """
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except OSError as exc:
-        raise InputError(f"{path}: cannot be read: {exc.strerror or exc}") from exc
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{path}: not valid JSON: not UTF-8 text (byte {exc.start})") from exc
+    text = read_text(path, "JSON")
     try:
         data = json.loads(text, parse_constant=_reject_constant)
     except ValueError as exc:  # JSONDecodeError
