@@ -627,7 +627,7 @@ def optimize(search: GaitSearch, max_eigenvalue: float | None = None,
                         *([f"--max-eigenvalue {max_eigenvalue:g}"] if max_eigenvalue else [])])
     gait = GaitFile(
         robot=robot.name, controller="hzd", params=designed.params,
-        x_minus=dict(zip(robot.section_names, map(float, fp.x))),
+        x_minus=designed.params["x_minus"],
         speed_mps=step.step_length / step.duration, step_length_m=step.step_length, period_s=step.duration,
         margins=designed.search.margins,
         eigenvalues={"restricted map, hybrid engine": sorted(map(float, np.abs(designed.restricted_eigenvalues)), reverse=True),

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from bipedsim.analysis.hzd_gait import refit_output, walk_gait_step, GaitBuilder
+from bipedsim.analysis.hzd_gait import GaitBuilder, refit_output, walk_gait_step
 from bipedsim.analysis.poincare import find_fixed_point
 from bipedsim.analysis.zero_dynamics import RestrictedMap
 from bipedsim.engines.hybrid import HybridModel
