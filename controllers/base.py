@@ -137,4 +137,7 @@ class Controller(ABC):
 
     def on_footstrike(self, x: ControlInput) -> None:
         """Called once per step with the relabeled post-impact state (e.g. to update gait parameters):
-        the hybrid model's state just after the impact, MuJoCo's once the soft impact has settled."""
+        the hybrid model's state just after the impact; in MuJoCo the same rigid impact's image of the
+        pre-impact state at the contact onset (a soft impact has no single post-impact instant: it
+        takes milliseconds), or, for a run's first step from a post-impact state, that state once the
+        walker stands on one foot."""

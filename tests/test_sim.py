@@ -1,9 +1,11 @@
-"""The MuJoCo loop: stopping rules, and the smooth return map that impact alignment gives."""
+"""The MuJoCo loop: stopping rules, the smooth return map that impact alignment gives, and a walk that
+steps as its return map does."""
 
 import math
 
 import numpy as np
 import pinocchio as pin
+import pytest
 
 from bipedsim import runner
 from bipedsim.engines.mujoco import Simulation, StopRules
@@ -61,3 +63,54 @@ def test_runs_are_deterministic():
     for a, b in zip(first.result.steps, second.result.steps):
         np.testing.assert_array_equal(a.pre_impact, b.pre_impact)
         assert a.time == b.time
+
+
+@pytest.fixture(scope="module")
+def five_link_walk():
+    """Two MuJoCo steps of fivelink-hzd-unstable (from its pre-impact start) with every control tick kept,
+    and what its HZD controller was told at each footstrike."""
+    built = runner.setup(load_scenario("fivelink-hzd-unstable"))
+    controller, told = built.controller, []
+    for method in ("on_impact", "on_footstrike"):
+        def recorded(x, method=method, original=getattr(controller, method)):
+            told.append((method, x))
+            return original(x)
+        setattr(controller, method, recorded)
+    sim = built.simulation()
+    q, v, pre_impact = built.initial_state()
+    result = sim.run(q, v, 2, pre_impact=pre_impact, record_every=1)
+    assert not result.fell, result.fall_reason
+    return built, sim, result, list(told)
+
+
+def test_a_walks_next_step_is_the_one_a_run_from_its_footstrike_walks(five_link_walk):
+    """A step is a function of the state at its footstrike's contact onset, as the return map assumes: a run
+    started at the first footstrike's onset (MuJoCo's own state there) walks the walk's second step.
+    A landing is aligned once; aligning it again took a zero-length MuJoCo step whenever rounding left the
+    foot a hair above its onset, so that the new stance's torques (with pre-impact rates: 15.8 N m on the
+    stance hip roll) acted one control period early, in the walk and never at a pre-impact start: the two
+    differed by up to 0.27 rad/s (models/five_link/README.md)."""
+    built, sim, result, told = five_link_walk
+    strike = result.steps[0]
+    samples = result.trajectory.samples
+    tick = next(i for i, t in enumerate(samples["time"]) if t == strike.time)
+    q, v = sim.pin_state(samples["qpos"][tick].copy(), samples["qvel"][tick].copy(), strike.stance)
+    np.testing.assert_allclose(built.robot.section_coordinates(q, v), strike.pre_impact, atol=1e-12)
+    again = sim.run(q, v, 1, pre_impact=True)
+    np.testing.assert_allclose(again.steps[0].pre_impact, result.steps[1].pre_impact, atol=1e-8)
+    assert again.steps[0].period == pytest.approx(result.steps[1].period, abs=1e-9)
+
+
+def test_the_controller_gets_the_rigid_footstrikes_post_impact_state(five_link_walk):
+    """At each footstrike the controller gets MuJoCo's pre-impact state (on_impact) and, at the same instant,
+    its image under the hybrid model's reset (on_footstrike): the HZD deadbeat correction is the rigid
+    model's function of the pre-impact state, not of MuJoCo's soft impact some milliseconds on, and never
+    the previous step's."""
+    built, sim, result, told = five_link_walk
+    assert [method for method, _ in told] == ["on_impact", "on_footstrike"] * 3  # the start's strike and two steps
+    hybrid = built.hybrid()
+    for (_, before), (_, after) in zip(told[::2], told[1::2]):
+        q_plus, v_plus, _ = hybrid.reset(built.robot.relabeling_domain, before.q, before.v)
+        assert after.t == before.t and after.stance != before.stance and after.domain is built.robot.first_domain
+        np.testing.assert_allclose(after.q, q_plus, atol=1e-12)
+        np.testing.assert_allclose(after.v, v_plus, atol=1e-9)

@@ -23,6 +23,13 @@ Footstrike: the armed swing leg's landing contact point (its guard's) reports co
 state is the contact onset: the point's collision geom `ONSET_PENETRATION` into the floor, the moment
 before any contact force acts on it. (The hybrid model's section, swing-foot height above the stance
 foot = 0, comes a fraction of a millisecond later: MuJoCo's stance foot sinks into the soft floor.)
+The contact sensor reports the landing after the MuJoCo step that follows the onset, whose torques are
+still the old stance's; the new stance's act from the next control tick on (one control period after
+the onset when that is one MuJoCo step, as at a pre-impact start). The controller then gets
+`on_impact` with the pre-impact state and `on_footstrike` with the state the hybrid model's rigid
+footstrike gives it (its impact, then the relabeling): a controller's event-based update (the HZD
+deadbeat correction) is the same function of the pre-impact state on both engines. MuJoCo's own
+post-impact state, once the soft impact has settled, is the step record's.
 
 Impact alignment: a time-stepping simulator starts a contact at the first step that finds the foot
 below the ground, with a penetration anywhere between 0 and (impact speed x timestep). That jitter
@@ -31,8 +38,12 @@ the jitter. So, like any event-locating integrator, the loop retakes the one MuJ
 the landing foot enters the floor, shorter (regula falsi on its length), until it ends with the foot
 `ONSET_PENETRATION` deep: that state is the footstrike's pre-impact state. Every impact then starts
 from the same contact condition and the return map is smooth in the state. The physics (MuJoCo's soft
-contact) is unchanged. With alignment off, the onset is extrapolated from the last contact-free
-state instead.
+contact) is unchanged. A landing is aligned once: the step after the aligned one is MuJoCo's own.
+(Aligning it again, when rounding left the foot a hair above the onset, took a zero-length step that
+let the new stance's torques act one control period early at some footstrikes of a walk, never at a
+pre-impact start: on the five-link biped the walk's steps and the return map `analyze` linearizes
+then differed by up to 0.27 in the section's rates; models/five_link/README.md.) With alignment off, the
+onset is extrapolated from the last contact-free state instead.
 
 Swing foot. Its contact stays on: touching the floor before the footstrike is a scuff, counted in
 the step record with the swing foot's clearance. Only robots with the scuffing exemption
@@ -141,6 +152,7 @@ class Simulation:
         self.timestep = float(self.model.opt.timestep)
         self.substeps = control_substeps(control_period, self.timestep)
         self.dynamics = Dynamics(robot)
+        self._impact_dynamics = Dynamics(robot, ground.axes)  # the rigid footstrike, as the hybrid model's
         self.section = robot.domains[section] if section else robot.relabeling_domain
         self.ids = robot.mujoco_indices(self.model)
         self.push = push = disturbances.push
@@ -414,11 +426,12 @@ class Simulation:
             # The swing contact points' heights above the floor at t (kinematics of mj_step1).
             heights = self._heights(d, swing_points) if role in ("swing", "armed") else None
             # Landing soon: armed, low (above the floor itself: the stance foot sinks into the soft
-            # floor) and coming down. Then every MuJoCo step is checked for alignment. Not a pre-impact
-            # start's first landing: `set_state` put it at its onset, and aligning it again would let
+            # floor) and coming down. Then every MuJoCo step is checked for alignment, until the landing
+            # has its onset: a landing is aligned once. Not again after its aligned step, nor at a
+            # pre-impact start, whose `set_state` put it at its onset: aligning it again would let
             # rounding (a hair above or below the onset) choose between two different first steps.
             near_ground = False
-            if role == "armed" and not initial_strike:
+            if role == "armed" and onset is None:
                 swing_height = site_xpos[sites[landing]] @ normal if terrain is None \
                     else self.ground.height(site_xpos[sites[landing]])
                 near_ground = swing_height < NEAR_GROUND and swing_height < last_swing_height
@@ -439,15 +452,23 @@ class Simulation:
                 record, hip_W, landing_speed = self._footstrike(onset, stance, len(records), step)
                 events.append(Event(ONSET, self._name(landing), onset[0], -1 if initial_strike else len(records),
                                     record.pre_impact, guard_of=relabeling.name))
+                q_minus, v_minus = self.pin_state(onset[1].copy(), onset[2].copy(), stance)
                 try:
-                    controller.on_impact(ControlInput(onset[0], *self.pin_state(onset[1].copy(), onset[2].copy(), stance),
-                                                      stance, len(records), onset[0] - step.start_time, relabeling))
+                    controller.on_impact(ControlInput(onset[0], q_minus, v_minus, stance, len(records),
+                                                      onset[0] - step.start_time, relabeling))
                 except NUMERICAL_FAILURES as exc:
                     return records, events, self._controller_fall(f"controller failed at the footstrike: {exc}", t,
                                                                   step.start_time)
                 domain, joint_armed, struck = robot.domains[relabeling.next], False, True
                 if not initial_strike:
                     records.append(record)
+                try:
+                    controller.on_footstrike(ControlInput(onset[0], *self._rigid_post_impact(q_minus, v_minus), swing,
+                                                          len(records), 0.0, domain))
+                except NUMERICAL_FAILURES as exc:
+                    return records, events, self._controller_fall(f"controller failed after the footstrike: {exc}",
+                                                                  t, step.start_time)
+                if not initial_strike:
                     if progress:
                         progress(len(records))
                     if len(records) >= n_steps:
@@ -459,7 +480,11 @@ class Simulation:
                 step = StepAccumulator(record.time, hip_W, len(robot.section_names), landing_speed * SETTLED)
                 peak_u[:] = 0.0
                 clear = onset = None
-                found_before = found
+                # The landing point's onset is the footstrike's; any other contact that changed by now (the
+                # former stance foot may leave the floor within the MuJoCo step after the onset) is the
+                # new step's, recorded at the next tick.
+                found_before = found_before.copy()
+                found_before[landing] = found[landing]
             else:
                 if role == "armed" and near_ground and onset is None:
                     clear = (t, qpos, qvel, d.qacc.copy())
@@ -502,13 +527,14 @@ class Simulation:
                     if ratio > step.max_friction_ratio:
                         step.max_friction_ratio = ratio
                 if step.settle_speed is not None and self._normal_speed(sites[foot_of[stance]]) < step.settle_speed:
-                    # The impact has settled: this is MuJoCo's post-impact state.
+                    # The impact has settled: this is MuJoCo's post-impact state (the step's record).
                     step.post_impact, step.settle_speed = robot.section_coordinates(q, v), None
-                    try:
-                        controller.on_footstrike(ControlInput(t, q, v, stance, len(records), t - step.start_time, domain))
-                    except NUMERICAL_FAILURES as exc:
-                        return records, events, self._controller_fall(f"controller failed after the footstrike: {exc}",
-                                                                      t, step.start_time)
+                    if not records and not pre_impact:  # a post-impact start: no footstrike began this step
+                        try:
+                            controller.on_footstrike(ControlInput(t, q, v, stance, 0, t - step.start_time, domain))
+                        except NUMERICAL_FAILURES as exc:
+                            return records, events, self._controller_fall(
+                                f"controller failed after the footstrike: {exc}", t, step.start_time)
                 if heights is not None and not struck:
                     step.swing_heights.append(heights)
                 if role == "swing" and (site_xpos[sites[landing]] - site_xpos[sites[foot_of[stance]]]) @ forward > 0:
@@ -534,6 +560,9 @@ class Simulation:
             if near_ground and self.align_impacts:
                 for _ in range(substeps_after_tick):
                     mujoco.mj_step1(m, d)
+                    if onset is not None:  # aligned in an earlier substep
+                        mujoco.mj_step2(m, d)
+                        continue
                     aligned = self._step2(int(geoms[landing]))
                     if aligned is not None:
                         onset = aligned
@@ -656,6 +685,13 @@ class Simulation:
             else:
                 low = (tau, error)
         return d.time, d.qpos.copy(), d.qvel.copy()
+
+    def _rigid_post_impact(self, q_minus: np.ndarray, v_minus: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The relabeled state the hybrid model's footstrike gives a relabeled pre-impact state: its
+        rigid impact (if the relabeling domain has one), then the mirror map."""
+        impact = self.robot.relabeling_domain.impact
+        v_plus = v_minus if impact is None else self._impact_dynamics.impact(q_minus, v_minus, impact)[0]
+        return self.robot.mirror.q(q_minus), self.robot.mirror.v(v_plus)
 
     def _normal_speed(self, site_id: int) -> float:
         """|normal velocity| of a site, m/s (velocities of the last mj_step1)."""
