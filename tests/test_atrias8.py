@@ -138,7 +138,11 @@ def test_asymmetries_leave_one_limit_cycle_that_five_energies_reach(shs_orbit):
     assert max(d for _, d in distances) < 0.2 * max(d for d, _ in distances)
 
 
-SWEEPS = {"controller.params.pitch": ("0.1", "0.125", "0.15", "0.175", "0.2"),
+# theta_p^d = 0.2 walks 100 steps in MuJoCo but converges on no gait of period <= 4: since the loop's
+# footstrike fix (d26e520) its limit cycle sits where the rear foot's lift-off, on MuJoCo's 0.5 ms
+# grid, switches between 6.0 and 6.5 ms of double support, and the walk cycles with period 10 across
+# that switch (step-to-step changes up to 1.06e-3 against the tolerance 1e-3; models/atrias8/README.md).
+SWEEPS = {"controller.params.pitch": ("0.1", "0.125", "0.15", "0.175"),
           "controller.params.x0": ("0.14", "0.145", "0.15", "0.155", "0.16")}
 
 

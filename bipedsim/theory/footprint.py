@@ -27,8 +27,12 @@ if TYPE_CHECKING:
 SHS_SPEEDS = (0.6, 0.7, 0.8, 0.9, 1.0)
 """Forward hip speeds at the start of the SHS's five synchronized steps (its periodic orbits), m/s."""
 
-ENERGY_SCALES = (0.8, 0.9, 1.0, 1.1, 1.2)
-"""The five MuJoCo walks start from the scenario's initial state with its rates times these."""
+ENERGY_SCALES = (0.8, 0.9, 1.0, 1.05, 1.1)
+"""The five MuJoCo walks start from the scenario's initial state with its rates times these (1.0 must be
+among them: its walk is the one drawn). For atrias8-shs they stay inside the basin of its limit cycle
+along this line, whose edges lie between 0.7 (falls at step 5) and 0.75, and between 1.15 and 1.2
+(falls at step 4, torso tilted 1.001 rad), measured over 40 steps after the MuJoCo loop's footstrike
+fix (d26e520; before it 1.2 walked and 1.3 fell); models/atrias8/README.md."""
 
 SAMPLES_PER_SHS_STEP = 40
 RECORD_EVERY_TICKS = 5
