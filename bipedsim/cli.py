@@ -385,6 +385,39 @@ def cmd_optimize(args) -> int:
     return 0 if found.success else 1
 
 
+
+def cmd_stabilize(args) -> int:
+    """An event-based update that stabilises the scenario's HZD gait on the rigid model, and the gait
+    file of the stabilised gait."""
+    import time
+
+    from bipedsim import runner
+    from bipedsim.io.gait_file import write_gait
+
+    scenario = load_scenario(args.scenario, args.set)
+    if not args.weight > 0:
+        raise InputError(f"--weight {args.weight:g}: expected a positive LQR weight on the update")
+    _writable("--out", args.out)
+    _writable("--json", args.json)
+    start = time.perf_counter()
+    update, gait = runner.stabilize(scenario, args.output, args.weight)
+    seconds = time.perf_counter() - start
+    write_gait(args.out, gait)
+    _write_json(args.json, {"scenario": scenario.name, "gait_file": args.out, "seconds": seconds,
+                            "residual": update.closed_loop.residual, **gait.to_json()})
+    stable = update.closed_loop.max_abs_eigenvalue < 1
+    rows = [("update", f"the end of {update.output} moves by K (x- - x-*) at each footstrike"),
+            ("|eigenvalues|, without it (A)", ", ".join(f"{abs(w):.4f}" for w in update.open_loop[:4])),
+            ("|eigenvalues|, A + B K", ", ".join(f"{abs(w):.4f}" for w in update.predicted[:4])),
+            ("|eigenvalues|, the closed loop", ", ".join(f"{abs(w):.4f}" for w in update.closed_loop.eigenvalues[:4])),
+            ("fixed point residual", f"{update.closed_loop.residual:.1e}"),
+            ("stable", "yes" if stable else "NO"), ("time", f"{seconds:.1f} s"), ("gait file", args.out)]
+    rows += [(f"gain: {name}", f"{gain:+.5f}") for name, gain in zip(update.params["event_gains"], update.gains)]
+    print(f"{scenario.name}: event-based update on the hybrid engine (discrete LQR, weight {args.weight:g})")
+    print(_table(rows))
+    return 0 if stable else 1
+
+
 def cmd_sweep(args) -> int:
     """One MuJoCo run per value of a scenario key: does each walk and converge, and how fast?"""
     import os
@@ -678,6 +711,15 @@ def build_parser() -> argparse.ArgumentParser:
                                "constraint with scipy's trust-constr (minutes more; on the five-link biped it has not "
                                "improved on the search's gait, which is then kept)")
     optimize.set_defaults(func=cmd_optimize)
+    stabilize = sub.add_parser("stabilize", help="design an event-based update that stabilises the scenario's HZD "
+                                                 "gait (discrete LQR on the rigid model) and write the stabilised gait")
+    scenario_args(stabilize, "write the gait, its eigenvalues and gains as JSON to FILE")
+    stabilize.add_argument("--output", required=True, metavar="NAME",
+                           help="the HZD output whose end of step the update moves (one of the gait's outputs)")
+    stabilize.add_argument("--weight", type=float, default=1.0, metavar="R",
+                           help="LQR weight R on the update against Q = I on the section coordinates (default 1)")
+    stabilize.add_argument("--out", required=True, metavar="FILE.json", help="where the stabilised gait goes")
+    stabilize.set_defaults(func=cmd_stabilize)
 
     report = sub.add_parser("report", help="PNG figures of a gait: phase portraits with the fixed point, Poincare "
                                            "eigenvalues, convergence, contact forces, torque use")

@@ -14,6 +14,7 @@ from typing import Callable
 
 import numpy as np
 
+from bipedsim.analysis.event_update import EventUpdate, design_event_update
 from bipedsim.analysis.hzd_gait import DesignedGait, GaitDesign, GaitProblem, design_gait
 from bipedsim.analysis.poincare import FixedPoint, find_fixed_point
 from bipedsim.analysis.verdict import Verdict, judge
@@ -22,7 +23,7 @@ from bipedsim.engines.mujoco import RunResult, Simulation, StepRecord, StopRules
 from bipedsim.engines.mujoco.disturbances import Disturbances
 from bipedsim.engines.mujoco.records import Event
 from bipedsim.errors import Fall, FixedPointError, InputError
-from bipedsim.io.gait_file import GaitFile
+from bipedsim.io.gait_file import GaitFile, read_gait
 from bipedsim.model.robot import Robot, load_robot
 from bipedsim.model.terrain import Ground
 from bipedsim.numerics import newton
@@ -147,7 +148,7 @@ def _step_dict(r: StepRecord, events: list[Event], names: tuple[str, ...]) -> di
         "max_friction_ratio": r.max_friction_ratio, "peak_torque_Nm": r.peak_torque,
         "energy_J": r.energy, "double_support_s": _finite_or_none(r.double_support),
         "swing_clearance_m": _finite_or_none(r.swing_clearance), "swing_scuffs": r.swing_scuffs,
-        "events": [_event_dict(e, names) for e in events],
+        "heading_rad": r.heading, "events": [_event_dict(e, names) for e in events],
     }
 
 
@@ -603,6 +604,11 @@ def hybrid_walk(scenario: Scenario, steps: int | None = None) -> tuple[Setup, Hy
     return built, model, walked, None
 
 
+def _magnitudes(eigenvalues: np.ndarray) -> list[float]:
+    """Eigenvalue magnitudes, largest first, as a gait file keeps them."""
+    return sorted(map(float, np.abs(eigenvalues)), reverse=True)
+
+
 def optimize(search: GaitSearch, max_eigenvalue: float | None = None,
              progress: Callable[[str, int, dict[str, float]], None] | None = None,
              minimize_cost: bool = False) -> tuple[DesignedGait, GaitFile]:
@@ -630,9 +636,28 @@ def optimize(search: GaitSearch, max_eigenvalue: float | None = None,
         x_minus=designed.params["x_minus"],
         speed_mps=step.step_length / step.duration, step_length_m=step.step_length, period_s=step.duration,
         margins=designed.search.margins,
-        eigenvalues={"restricted map, hybrid engine": sorted(map(float, np.abs(designed.restricted_eigenvalues)), reverse=True),
-                     "full state, hybrid engine": sorted(map(float, np.abs(fp.eigenvalues)), reverse=True)},
+        eigenvalues={"restricted map, hybrid engine": _magnitudes(designed.restricted_eigenvalues),
+                     "full state, hybrid engine": _magnitudes(fp.eigenvalues)},
         provenance={"command": command, "admissible": designed.search.success,
                     "message": designed.search.message, "steps_evaluated": designed.steps_evaluated,
                     "seconds": designed.seconds})
     return designed, gait
+
+
+def stabilize(scenario: Scenario, output: str, weight: float = 1.0) -> tuple[EventUpdate, GaitFile]:
+    """`bipedsim stabilize`: an event-based update of `output` for the scenario's HZD gait
+    (`bipedsim.analysis.event_update`), designed and analysed on its rigid model, and the gait file
+    of the stabilised gait: the scenario's gait file with the update in its params."""
+    if scenario.controller != "hzd" or not scenario.gait:
+        raise InputError(f"{scenario.source}: key 'controller.gait': an event-based update is designed for an HZD "
+                         f"gait file; the scenario has controller {scenario.controller!r} and gait {scenario.gait!r}")
+    built = setup(scenario)
+    update = design_event_update(built.hybrid(), dict(scenario.controller_params), output, weight)
+    source = read_gait(scenario.gait)
+    gait = replace(source, params=update.params, eigenvalues={
+        **source.eigenvalues,
+        "full state, hybrid engine, with the event-based update": _magnitudes(update.closed_loop.eigenvalues),
+        "linearised, with the event-based update (A + B K)": _magnitudes(update.predicted)},
+        provenance={"command": f"bipedsim stabilize {scenario.name} --output {output} --weight {weight:g}",
+                    "gait": scenario.gait, "gait provenance": source.provenance})
+    return update, gait

@@ -169,3 +169,16 @@ def test_optimize_says_what_is_wrong_with_its_input(tmp_path, capsys):
     path.write_text(scenario.replace('gait = "eq70"', f'gait = "{ROOT}/models/five_link/gaits/eq70.json"'))
     assert main(["optimize", str(path), "--out", str(tmp_path / "g.json")]) == 2
     assert "key 'optimize.start.knee_swing': missing coordinate" in capsys.readouterr().err
+
+
+def test_stabilize_says_what_is_wrong_with_its_input(tmp_path, capsys):
+    """A scenario without an HZD gait file, an output the gait does not have, a weight that is not
+    positive: exit 2, the message naming what was expected, and no gait file written."""
+    out = tmp_path / "g.json"
+    assert main(["stabilize", "compass-passive-slope", "--output", "hip_roll_right", "--out", str(out)]) == 2
+    assert "key 'controller.gait': an event-based update is designed for an HZD gait file" in capsys.readouterr().err
+    assert main(["stabilize", "fivelink-hzd-unstable", "--output", "hip_yaw_right", "--out", str(out)]) == 2
+    assert "expected one of the gait's outputs (knee_left, " in capsys.readouterr().err
+    assert main(["stabilize", "fivelink-hzd-unstable", "--output", "hip_roll_right", "--weight", "0", "--out", str(out)]) == 2
+    assert "--weight 0: expected a positive LQR weight" in capsys.readouterr().err
+    assert not out.exists()

@@ -18,6 +18,7 @@ from bipedsim.io.gait_file import read_gait
 from bipedsim.model.robot import load_robot
 from bipedsim.model.terrain import Ground
 from bipedsim.scenario import load_scenario
+from conftest import walk
 from controllers import CONTROLLERS
 from controllers.base import ControlInput
 from controllers.hzd import HZDController
@@ -63,6 +64,48 @@ def test_optimize_finds_an_admissible_periodic_gait_from_a_cold_start(tmp_path):
     scenario = load_scenario("fivelink-hzd-unstable", [f"controller.gait={out}", "steps=2"])
     assert scenario.initial_coordinates["dpitch_stance"] == pytest.approx(gait.x_minus["dpitch_stance"] + 0.001)
     assert json.loads(summary.read_text())["gait_file"] == str(out)
+
+
+@pytest.mark.slow
+def test_stabilize_makes_the_unstable_orbit_stable_and_writes_the_scenarios_gait(tmp_path):
+    """`bipedsim stabilize fivelink-hzd-unstable --output hip_roll_right`: the event-based update leaves
+    eq70's orbit where it is (x_minus a fixed point of the closed loop) and moves its eigenvalues inside
+    the unit circle, the nonlinear closed loop's as the linearisation A + B K predicts; the gait file it
+    writes is models/five_link/gaits/eq70-stabilized.json, which fivelink-hzd walks."""
+    out = tmp_path / "stabilized.json"
+    assert main(["stabilize", "fivelink-hzd-unstable", "--quiet", "--output", "hip_roll_right", "--out", str(out)]) == 0
+    gait, eq70 = read_gait(out), read_gait(ROOT / "models/five_link/gaits/eq70.json")
+    assert gait.x_minus == eq70.x_minus and gait.params["bezier"] == eq70.params["bezier"]
+    assert eq70.eigenvalues["full state, hybrid engine"][0] > 1
+    closed = gait.eigenvalues["full state, hybrid engine, with the event-based update"]
+    assert closed[0] < 1
+    np.testing.assert_allclose(closed[:3], gait.eigenvalues["linearised, with the event-based update (A + B K)"][:3],
+                               atol=1e-3)
+    committed = read_gait(ROOT / "models/five_link/gaits/eq70-stabilized.json")
+    names = list(gait.x_minus)
+    np.testing.assert_allclose([gait.params["event_gains"][n] for n in names],
+                               [committed.params["event_gains"][n] for n in names], atol=1e-4)
+
+
+@pytest.mark.slow
+def test_fivelink_hzd_walks_the_stabilized_gait_in_mujoco():
+    """Issue #11's scenario: 300 MuJoCo steps from off the orbit at the optimised gait's speed and step
+    length (within 10 %), the pelvis heading held by the stance foot's torsional friction: it swings with
+    each step (toward the stance side) but does not drift (test_walking.py
+    checks convergence, contact and clearance of every stable scenario)."""
+    report = walk("fivelink-hzd")
+    gait = read_gait(ROOT / "models/five_link/gaits/eq70-stabilized.json")
+    steps = report.result.steps
+    assert len(steps) == 300 and not report.result.fell
+    last = steps[-50:]
+    speed, length = np.mean([s.speed for s in last]), np.mean([s.step_length for s in last])
+    headings = np.array([s.heading for s in steps])
+    drift = headings[-2:].mean() - headings[:2].mean()  # over two steps the pelvis's yaw toward each stance leg cancels
+    print(f"fivelink-hzd: speed {speed:.4f} m/s (gait {gait.speed_mps:.4f}), step {length:.4f} m "
+          f"(gait {gait.step_length_m:.4f}), heading {headings.min():+.2e} .. {headings.max():+.2e} rad, "
+          f"drift over the walk {drift:+.2e} rad")
+    assert speed == pytest.approx(gait.speed_mps, rel=0.1) and length == pytest.approx(gait.step_length_m, rel=0.1)
+    assert np.ptp(headings) < 0.02 and abs(drift) < 1e-3
 
 
 @pytest.mark.slow

@@ -191,6 +191,11 @@ class Dynamics:
         pin.framesForwardKinematics(self.model, self.data, q)
         return self.data.oMf[frame_id].translation.copy()
 
+    def frame_rotation(self, q: np.ndarray, frame_id: int) -> np.ndarray:
+        """A frame's orientation, its axes in world axes (columns)."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[frame_id].rotation.copy()
+
     def frame_velocity(self, q: np.ndarray, v: np.ndarray, frame_id: int) -> np.ndarray:
         """Linear velocity of a frame's origin in world axes, m/s."""
         pin.forwardKinematics(self.model, self.data, q, v)

@@ -735,6 +735,7 @@ class Simulation:
         q, v = robot.q_from_mujoco(qpos), robot.v_from_mujoco(qpos, qvel)
         p_stance, p_swing = (self.dynamics.frame_position(q, f) for f in frames)
         hip_W = self.dynamics.frame_position(q, robot.hip_frame_id)
+        pelvis_x = self.dynamics.frame_rotation(q, robot.hip_frame_id)[:, 0]
         landing_speed = abs(float(normal @ self.dynamics.frame_velocity(q, v, frames[1])))
         period = strike_time - step.start_time
         heights = np.array(step.swing_heights).reshape(-1, len(self._leg_points[other_leg(stance)]))
@@ -750,6 +751,7 @@ class Simulation:
             double_support=step.double_support,
             swing_clearance=min((swing_clearance(heights[:, j]) for j in range(heights.shape[1])), default=math.nan),
             swing_scuffs=step.scuffs,
+            heading=math.atan2(float(self.ground.lateral @ pelvis_x), float(self.ground.forward @ pelvis_x)),
         )
         return record, hip_W, landing_speed
 

@@ -83,6 +83,8 @@ class StepRecord:
             footstrike (`bipedsim.dynamics.admissibility.swing_clearance` of their distance to the
             floor at each control tick), m; negative: they passed through it (scuffing exemption).
         swing_scuffs: contacts of the swing leg with the floor before its footstrike.
+        heading: the pelvis's heading at the footstrike, rad: the angle about the ground normal from the
+            ground's forward axis to the hip frame's x axis (a walker whose stance foot holds yaw keeps it).
     """
 
     index: int
@@ -101,6 +103,7 @@ class StepRecord:
     double_support: float
     swing_clearance: float
     swing_scuffs: int
+    heading: float
 
 
 class Trajectory:
