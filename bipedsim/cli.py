@@ -717,7 +717,8 @@ def build_parser() -> argparse.ArgumentParser:
     stabilize.add_argument("--output", required=True, metavar="NAME",
                            help="the HZD output whose end of step the update moves (one of the gait's outputs)")
     stabilize.add_argument("--weight", type=float, default=1.0, metavar="R",
-                           help="LQR weight R on the update against Q = I on the section coordinates (default 1)")
+                           help="LQR weight R on the update (rad) against Q = I on the section coordinates (rad and rad/s); "
+                                "a pure number, no unit of its own (default 1)")
     stabilize.add_argument("--out", required=True, metavar="FILE.json", help="where the stabilised gait goes")
     stabilize.set_defaults(func=cmd_stabilize)
 

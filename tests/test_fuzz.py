@@ -132,6 +132,7 @@ INCOMPATIBLE = {
     "compass-symmetry-flat": ("routhian", "shs"),
     "compass3d-divider": ("symmetry", "routhian", "shs"),
     "compass3d-routhian-flat": ("shs",),
+    "fivelink-hzd": ("symmetry", "routhian"),
     "fivelink-hzd-unstable": ("symmetry", "routhian"),
 }
 

@@ -377,7 +377,7 @@ def edited_gait(tmp_path, **changes) -> str:
 
 @pytest.mark.parametrize("gait, changes, extra, message", [
     ("eq7", {}, "", "key 'controller.gait': robot 'five_link' has no gait 'eq7' (no file {models}/five_link/gaits/eq7.json); "
-                    "its gaits: eq70; or give a path ending in .json"),
+                    "its gaits: eq70, eq70-stabilized; or give a path ending in .json"),
     ("none.json", {}, "", "key 'controller.gait': {tmp}/none.json: cannot be read: No such file or directory"),
     ("edited.json", {"robot": "atrias8"}, "", "key 'controller.gait': gait file {tmp}/edited.json is a gait of robot "
                                               "'atrias8'; key 'robot' is 'five_link'"),
