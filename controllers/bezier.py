@@ -7,7 +7,8 @@ just before the next one.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cache
 from math import comb
 
 import numpy as np
@@ -18,6 +19,13 @@ class Bezier:
     """Bézier polynomials b(s) = sum_k alpha_k C(M, k) s^k (1 - s)^(M - k), one row of alpha per output."""
 
     alpha: np.ndarray  # (outputs, M + 1)
+    _differences: tuple = field(init=False, repr=False, compare=False)
+    """alpha, M diff(alpha) and M (M - 1) diff2(alpha): b, db/ds and d2b/ds2 on the bases of degree M, M-1, M-2."""
+
+    def __post_init__(self):
+        M = self.degree
+        second = M * (M - 1) * np.diff(self.alpha, n=2, axis=1) if M >= 2 else np.zeros((self.alpha.shape[0], 1))
+        object.__setattr__(self, "_differences", (self.alpha, M * np.diff(self.alpha, axis=1), second))
 
     @property
     def degree(self) -> int:
@@ -26,16 +34,12 @@ class Bezier:
     def __call__(self, s: float) -> np.ndarray:
         return self.alpha @ _basis(self.degree, s)
 
-    def derivative(self, s: float) -> np.ndarray:
-        """db/ds = M sum_k (alpha_{k+1} - alpha_k) B_{k, M-1}(s)."""
+    def evaluate(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(b, db/ds, d2b/ds2) at s; db/ds = M sum_k (alpha_{k+1} - alpha_k) B_{k, M-1}(s), and so on."""
         M = self.degree
-        return M * np.diff(self.alpha, axis=1) @ _basis(M - 1, s)
-
-    def second_derivative(self, s: float) -> np.ndarray:
-        M = self.degree
-        if M < 2:
-            return np.zeros(self.alpha.shape[0])
-        return M * (M - 1) * np.diff(self.alpha, n=2, axis=1) @ _basis(M - 2, s)
+        value, first, second = self._differences
+        return (value @ _basis(M, s), first @ _basis(M - 1, s),
+                second @ _basis(M - 2, s) if M >= 2 else second[:, 0])
 
     @staticmethod
     def fit(s: np.ndarray, values: np.ndarray, degree: int, end_slopes: tuple | None = None) -> "Bezier":
@@ -57,5 +61,12 @@ class Bezier:
 
 
 def _basis(M: int, s: float) -> np.ndarray:
-    k = np.arange(M + 1)
-    return np.array([comb(M, int(i)) for i in k]) * s ** k * (1.0 - s) ** (M - k)
+    """The Bernstein basis of degree M at s."""
+    k, binomials = _binomials(M)
+    return binomials * s ** k * (1.0 - s) ** (M - k)
+
+
+@cache
+def _binomials(M: int) -> tuple[np.ndarray, np.ndarray]:
+    """(k, C(M, k)) for k = 0 .. M."""
+    return np.arange(M + 1), np.array([comb(M, k) for k in range(M + 1)], dtype=float)

@@ -120,7 +120,7 @@ class HZDController(Controller):
 
     def _desired(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """h_d + h_c and their first and second derivatives with respect to theta."""
-        value, first, second = self.bezier(s), self.bezier.derivative(s), self.bezier.second_derivative(s)
+        value, first, second = self.bezier.evaluate(s)
         fade = self.params["deadbeat_fraction"]
         if fade > 0 and s < self._s0 + fade:
             # Cubic Hermite in sigma = s / fade from (e0, e0') at sigma = 0 to (0, 0) at sigma = 1.
