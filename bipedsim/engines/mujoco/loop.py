@@ -23,9 +23,13 @@ Footstrike: the armed swing leg's landing contact point (its guard's) reports co
 state is the contact onset: the point's collision geom `ONSET_PENETRATION` into the floor, the moment
 before any contact force acts on it. (The hybrid model's section, swing-foot height above the stance
 foot = 0, comes a fraction of a millisecond later: MuJoCo's stance foot sinks into the soft floor.)
-The contact sensor reports the landing after the MuJoCo step that follows the onset, whose torques are
-still the old stance's; the new stance's act from the next control tick on (one control period after
-the onset when that is one MuJoCo step, as at a pre-impact start). The controller then gets
+A control tick follows the onset at once (the landing starts a new control period, as it would for an
+event-triggered controller). Its MuJoCo step, the one after the onset, still has the old stance's
+torques; the contact sensor reports the landing after it, and the new stance's torques act from the
+next tick: one MuJoCo step after the onset at every footstrike, whatever the control period and
+wherever in it the onset falls. (A delay that varied with that, up to a control period, made the walks
+of compass-symmetry-flat, 1 ms, and compass3d-routhian-flat, 2 ms, jitter instead of converging.)
+The controller then gets
 `on_impact` with the pre-impact state and `on_footstrike` with the state the hybrid model's rigid
 footstrike gives it (its impact, then the relabeling): a controller's event-based update (the HZD
 deadbeat correction) is the same function of the pre-impact state on both engines. MuJoCo's own
@@ -558,14 +562,13 @@ class Simulation:
             if not substeps_after_tick:
                 continue
             if near_ground and self.align_impacts:
-                for _ in range(substeps_after_tick):
+                # Until the landing's onset; a control tick follows it at once (module doc), so none
+                # after an onset this tick's own step reached.
+                for _ in range(substeps_after_tick if onset is None else 0):
                     mujoco.mj_step1(m, d)
-                    if onset is not None:  # aligned in an earlier substep
-                        mujoco.mj_step2(m, d)
-                        continue
-                    aligned = self._step2(int(geoms[landing]))
-                    if aligned is not None:
-                        onset = aligned
+                    onset = self._step2(int(geoms[landing]))
+                    if onset is not None:
+                        break
             else:
                 mujoco.mj_step(m, d, nstep=substeps_after_tick)
 
