@@ -10,10 +10,12 @@ import contextlib
 import dataclasses
 import math
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
+from bipedsim import ROOT
 from bipedsim.analysis.event_update import EventUpdate, design_event_update
 from bipedsim.analysis.hzd_gait import DesignedGait, GaitDesign, GaitProblem, design_gait
 from bipedsim.analysis.poincare import FixedPoint, find_fixed_point
@@ -644,6 +646,13 @@ def optimize(search: GaitSearch, max_eigenvalue: float | None = None,
     return designed, gait
 
 
+def _repository_path(path: str) -> str:
+    """A path relative to the repository when it lies inside (models/...), so that a gait file's
+    provenance does not name the machine it was made on."""
+    resolved = Path(path).resolve()
+    return str(resolved.relative_to(ROOT)) if resolved.is_relative_to(ROOT) else path
+
+
 def stabilize(scenario: Scenario, output: str, weight: float = 1.0) -> tuple[EventUpdate, GaitFile]:
     """`bipedsim stabilize`: an event-based update of `output` for the scenario's HZD gait
     (`bipedsim.analysis.event_update`), designed and analysed on its rigid model, and the gait file
@@ -659,5 +668,5 @@ def stabilize(scenario: Scenario, output: str, weight: float = 1.0) -> tuple[Eve
         "full state, hybrid engine, with the event-based update": _magnitudes(update.closed_loop.eigenvalues),
         "linearised, with the event-based update (A + B K)": _magnitudes(update.predicted)},
         provenance={"command": f"bipedsim stabilize {scenario.name} --output {output} --weight {weight:g}",
-                    "gait": scenario.gait, "gait provenance": source.provenance})
+                    "gait": _repository_path(scenario.gait), "gait provenance": source.provenance})
     return update, gait
