@@ -31,9 +31,6 @@ class Bezier:
     def degree(self) -> int:
         return self.alpha.shape[1] - 1
 
-    def __call__(self, s: float) -> np.ndarray:
-        return self.alpha @ _basis(self.degree, s)
-
     def evaluate(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(b, db/ds, d2b/ds2) at s; db/ds = M sum_k (alpha_{k+1} - alpha_k) B_{k, M-1}(s), and so on."""
         M = self.degree

@@ -103,3 +103,16 @@ def test_io_linearization_uses_the_active_domains_constraints(hzd):
         np.testing.assert_allclose(J_y @ a - ddh * theta_dot**2, -1.0 / 0.1**2 * y - 2.0 / 0.1 * dy, atol=1e-8)
         torques[domain.name] = u
     assert abs(torques["stance foot flat"][0] - torques[model.first_domain.name][0]) > 1.0
+
+
+@pytest.mark.parametrize("degree", [1, 2, 4, 8])
+def test_bezier_derivatives_are_the_values_derivatives(degree):
+    """`Bezier.evaluate`'s first and second derivatives in s are those of its value (central
+    differences), and its ends are the first and last coefficients."""
+    alpha = np.random.default_rng(degree).uniform(-1.0, 1.0, (3, degree + 1))
+    bezier, s, h = Bezier(alpha), 0.37, 1e-4
+    value, first, second = bezier.evaluate(s)
+    above, below = bezier.evaluate(s + h)[0], bezier.evaluate(s - h)[0]
+    np.testing.assert_allclose(first, (above - below) / (2 * h), atol=1e-6)
+    np.testing.assert_allclose(second, (above - 2 * value + below) / h**2, atol=1e-4)
+    np.testing.assert_allclose([bezier.evaluate(0.0)[0], bezier.evaluate(1.0)[0]], [alpha[:, 0], alpha[:, -1]], atol=1e-14)
