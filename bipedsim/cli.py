@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import signal
 import sys
 from contextlib import contextmanager
@@ -365,7 +366,8 @@ def cmd_optimize(args) -> int:
             print(f"  {time.perf_counter() - start:7.1f} s  {phase} {iteration:3d}: " +
                   ", ".join(f"{k} {v:.3g}" for k, v in values.items()), file=sys.stderr, flush=True)
 
-    designed, gait = runner.optimize(search, args.max_eigenvalue, progress, args.minimize_cost)
+    designed, gait = runner.optimize(search, args.max_eigenvalue, progress, args.minimize_cost,
+                                     args.workers or os.cpu_count() or 1)
     write_gait(out, gait)
     summary = {"scenario": search.name, "gait_file": str(out), **gait.to_json()}
     _write_json(args.json, summary)
@@ -400,7 +402,7 @@ def cmd_stabilize(args) -> int:
     _writable("--out", args.out)
     _writable("--json", args.json)
     start = time.perf_counter()
-    update, gait = runner.stabilize(scenario, args.output, args.weight)
+    update, gait = runner.stabilize(scenario, args.output, args.weight, args.workers or os.cpu_count() or 1)
     seconds = time.perf_counter() - start
     write_gait(args.out, gait)
     _write_json(args.json, {"scenario": scenario.name, "gait_file": args.out, "seconds": seconds,
@@ -420,8 +422,6 @@ def cmd_stabilize(args) -> int:
 
 def cmd_sweep(args) -> int:
     """One MuJoCo run per value of a scenario key: does each walk and converge, and how fast?"""
-    import os
-
     from bipedsim import runner
 
     load_scenario(args.scenario, args.set)  # a bad scenario fails before any run
@@ -454,8 +454,6 @@ def cmd_sweep(args) -> int:
 def cmd_stress(args) -> int:
     """One disturbance kind over a range of magnitudes: survived or not, steps to reconverge, the largest
     survived (bisected)."""
-    import os
-
     from bipedsim import runner
 
     scenario = load_scenario(args.scenario, args.set)
@@ -673,6 +671,10 @@ def build_parser() -> argparse.ArgumentParser:
     def quiet(p):
         p.add_argument("--quiet", action="store_true", help="no progress bar (there is none when stderr is not a terminal)")
 
+    def jacobian_workers(p):
+        p.add_argument("--workers", type=int, help="processes computing the finite-difference Jacobians' columns "
+                                                   "(default: one per core; the result does not depend on it)")
+
     steps_help = "steps to walk (default: the scenario's)"
     from bipedsim.io.recording import RECORD_RATE_HZ
 
@@ -710,6 +712,7 @@ def build_parser() -> argparse.ArgumentParser:
                           help="after the search, minimise eq. 68 (squared torque per step length) under every "
                                "constraint with scipy's trust-constr (minutes more; on the five-link biped it has not "
                                "improved on the search's gait, which is then kept)")
+    jacobian_workers(optimize)
     optimize.set_defaults(func=cmd_optimize)
     stabilize = sub.add_parser("stabilize", help="design an event-based update that stabilises the scenario's HZD "
                                                  "gait (discrete LQR on the rigid model) and write the stabilised gait")
@@ -720,6 +723,7 @@ def build_parser() -> argparse.ArgumentParser:
                            help="LQR weight R on the update (rad) against Q = I on the section coordinates (rad and rad/s); "
                                 "a pure number, no unit of its own (default 1)")
     stabilize.add_argument("--out", required=True, metavar="FILE.json", help="where the stabilised gait goes")
+    jacobian_workers(stabilize)
     stabilize.set_defaults(func=cmd_stabilize)
 
     report = sub.add_parser("report", help="PNG figures of a gait: phase portraits with the fixed point, Poincare "

@@ -32,3 +32,6 @@ class Fall(BipedsimError):
     def __init__(self, reason: str, time: float):
         super().__init__(f"{reason} at t = {time:.3f} s")
         self.reason, self.time = reason, time
+
+    def __reduce__(self):  # so that a fall in a worker process reaches the parent as itself
+        return Fall, (self.reason, self.time)

@@ -6,12 +6,16 @@ Jacobian (or, with `reuse_jacobian`, first tries the last one), stops when max |
 otherwise takes the Newton step, halved while it does not reduce the residual (at most `halvings`
 times; 0: the plain step) or while the residual cannot be evaluated there (a `BipedsimError`: a
 walker that falls).
+
+`forked_map` spreads independent evaluations (a finite-difference Jacobian's columns) over processes
+forked from this one, which inherit the model they evaluate.
 """
 
 from __future__ import annotations
 
+import multiprocessing
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -22,14 +26,48 @@ _CHORD_CONTRACTION = 0.1
 """A step with a kept Jacobian is taken if it multiplies the residual by at most this."""
 
 
-def central_difference_jacobian(f: Residual, x: np.ndarray, step: float) -> np.ndarray:
-    """df/dx at x by central differences with step `step` in every coordinate."""
-    columns = []
-    for i in range(len(x)):
-        dx = np.zeros_like(x)
-        dx[i] = step
-        columns.append((f(x + dx) - f(x - dx)) / (2 * step))
-    return np.column_stack(columns)
+_forked_task: Callable | None = None
+"""The function `forked_map`'s workers apply: set before they fork, so they inherit it with its state."""
+_in_worker = False
+"""True in a `forked_map` worker, where a nested `forked_map` runs serially (pool workers cannot fork)."""
+
+
+def _start_worker() -> None:
+    global _in_worker
+    _in_worker = True
+
+
+def _apply_forked_task(item):
+    return _forked_task(item)
+
+
+def forked_map(f: Callable, items: Sequence, workers: int) -> list:
+    """[f(item) for item in items] in `workers` processes forked from this one: they inherit f and
+    everything it holds (a model, a controller, caches), so only the items and the results are
+    pickled. Serial with one worker or one item, and inside a worker."""
+    global _forked_task
+    if workers <= 1 or len(items) <= 1 or _in_worker:
+        return [f(item) for item in items]
+    _forked_task = f
+    try:
+        with multiprocessing.get_context("fork").Pool(min(workers, len(items)), initializer=_start_worker) as pool:
+            return pool.map(_apply_forked_task, items, chunksize=1)
+    finally:
+        _forked_task = None
+
+
+def broyden_update(J: np.ndarray, dx: np.ndarray, df: np.ndarray) -> np.ndarray:
+    """Broyden's rank-one update of a Jacobian J after a step dx that changed f by df: the least change
+    to J (in the Frobenius norm) that maps dx to df."""
+    return J + np.outer(df - J @ dx, dx) / float(dx @ dx)
+
+
+def central_difference_jacobian(f: Residual, x: np.ndarray, step: float, workers: int = 1) -> np.ndarray:
+    """df/dx at x by central differences with step `step` in every coordinate; the 2n evaluations in
+    `workers` forked processes (`forked_map`)."""
+    points = [x + sign * step * e for e in np.eye(len(x)) for sign in (1.0, -1.0)]
+    values = forked_map(f, points, workers)
+    return np.column_stack([(values[2 * i] - values[2 * i + 1]) / (2 * step) for i in range(len(x))])
 
 
 @dataclass(frozen=True)

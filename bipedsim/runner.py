@@ -613,10 +613,11 @@ def _magnitudes(eigenvalues: np.ndarray) -> list[float]:
 
 def optimize(search: GaitSearch, max_eigenvalue: float | None = None,
              progress: Callable[[str, int, dict[str, float]], None] | None = None,
-             minimize_cost: bool = False) -> tuple[DesignedGait, GaitFile]:
+             minimize_cost: bool = False, workers: int = 1) -> tuple[DesignedGait, GaitFile]:
     """`bipedsim optimize`: the scenario's gait search (`bipedsim.analysis.hzd_gait.design_gait`) on its
     ground, and the gait file of the result. `max_eigenvalue` (else the scenario's, 0 for none) bounds
-    the restricted map's spectral radius; `minimize_cost` adds eq. 68's minimisation."""
+    the restricted map's spectral radius; `minimize_cost` adds eq. 68's minimisation; `workers`
+    processes compute the Jacobians' columns."""
     robot = load_robot(search.robot)
     ground = Ground(slope=math.radians(search.slope_deg), friction=search.friction)
     placeholder = CONTROLLERS["passive"](robot, {})  # each candidate gait's controller replaces it
@@ -629,7 +630,8 @@ def optimize(search: GaitSearch, max_eigenvalue: float | None = None,
     design = GaitDesign(list(search.outputs), search.phase_function, search.degree, list(search.chart) or None,
                         dict(search.settings), search.start)
     problem = GaitProblem(search.speed_mps, search.torque_limit_Nm, search.min_clearance_m, max_eigenvalue=bound or None)
-    designed = design_gait(model(search.tolerance), model(ANALYSIS_TOLERANCE), design, problem, progress, minimize_cost)
+    designed = design_gait(model(search.tolerance), model(ANALYSIS_TOLERANCE), design, problem, progress, minimize_cost,
+                           workers)
     step, fp = designed.search.gait.step, designed.fixed_point
     command = " ".join([f"bipedsim optimize {search.name}", *(["--minimize-cost"] if minimize_cost else []),
                         *([f"--max-eigenvalue {max_eigenvalue:g}"] if max_eigenvalue else [])])
@@ -653,15 +655,16 @@ def _repository_path(path: str) -> str:
     return str(resolved.relative_to(ROOT)) if resolved.is_relative_to(ROOT) else path
 
 
-def stabilize(scenario: Scenario, output: str, weight: float = 1.0) -> tuple[EventUpdate, GaitFile]:
+def stabilize(scenario: Scenario, output: str, weight: float = 1.0, workers: int = 1) -> tuple[EventUpdate, GaitFile]:
     """`bipedsim stabilize`: an event-based update of `output` for the scenario's HZD gait
-    (`bipedsim.analysis.event_update`), designed and analysed on its rigid model, and the gait file
-    of the stabilised gait: the scenario's gait file with the update in its params."""
+    (`bipedsim.analysis.event_update`), designed and analysed on its rigid model (the Jacobians in
+    `workers` processes), and the gait file of the stabilised gait: the scenario's gait file with the
+    update in its params."""
     if scenario.controller != "hzd" or not scenario.gait:
         raise InputError(f"{scenario.source}: key 'controller.gait': an event-based update is designed for an HZD "
                          f"gait file; the scenario has controller {scenario.controller!r} and gait {scenario.gait!r}")
     built = setup(scenario)
-    update = design_event_update(built.hybrid(), dict(scenario.controller_params), output, weight)
+    update = design_event_update(built.hybrid(), dict(scenario.controller_params), output, weight, workers)
     source = read_gait(scenario.gait)
     gait = replace(source, params=update.params, eigenvalues={
         **source.eigenvalues,

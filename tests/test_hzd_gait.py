@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bipedsim.analysis.hzd_gait import GaitBuilder
+from bipedsim.analysis.hzd_gait import GaitBuilder, GaitOptimizer, GaitProblem
 from bipedsim.analysis.poincare import find_fixed_point
 from bipedsim.analysis.zero_dynamics import RestrictedMap
 from bipedsim.cli import main
@@ -17,7 +17,7 @@ from bipedsim.errors import InputError
 from bipedsim.io.gait_file import read_gait
 from bipedsim.model.robot import load_robot
 from bipedsim.model.terrain import Ground
-from bipedsim.scenario import load_scenario
+from bipedsim.scenario import load_gait_search, load_scenario
 from conftest import walk
 from controllers import CONTROLLERS
 from controllers.base import ControlInput
@@ -118,17 +118,21 @@ def test_the_restricted_map_in_the_stance_leg_chart_has_the_full_maps_nonzero_ei
     gait = json.loads((ROOT / "models/five_link/gaits/eq70.json").read_text())
     x = np.array([gait["x_minus"][n] for n in robot.section_names])
     controller = HZDController(robot, {**gait["params"], "deadbeat_fraction": 0.5})
-    model = HybridModel(robot, Ground(0.0, 1.0), controller, min_hip_height=0.3, max_step_duration=1.5)
+    # Integrated at 1e-12: at the analysis tolerance 1e-11 the full map's Jacobian carries noise of
+    # 1e-3 on this gait (its zero eigenvalues come out up to 1.0e-3), at 1e-12 of 2e-5.
+    model = HybridModel(robot, Ground(0.0, 1.0), controller, min_hip_height=0.3, max_step_duration=1.5,
+                        tolerance=1e-12)
     rho = RestrictedMap(model, controller, x, chart=["stance_leg_angle", "stance_leg_roll"])
     assert rho.dimension == 3
-    assert np.abs(rho.lift(rho.coordinates(x)) - x).max() < 1e-10
+    # x- is the image of a step integrated at 1e-11: on S n Z to that integration's error (1.5e-10 here)
+    assert np.abs(rho.lift(rho.coordinates(x)) - x).max() < 1e-9
     restricted = find_fixed_point(rho, rho.coordinates(x), step=1e-6)
     full = find_fixed_point(model.return_map, x, step=1e-6, neutral=robot.neutral_section_index)
     restricted_magnitudes = np.sort(np.abs(restricted.eigenvalues))[::-1]
     full_magnitudes = np.sort(np.abs(full.eigenvalues))[::-1]
     print(f"restricted {np.round(restricted_magnitudes, 4)}, full {np.round(full_magnitudes[:5], 6)}")
-    np.testing.assert_allclose(restricted_magnitudes, full_magnitudes[:3], atol=2e-3)
-    assert full_magnitudes[3] < 1e-3
+    np.testing.assert_allclose(restricted_magnitudes, full_magnitudes[:3], atol=1e-3)
+    assert full_magnitudes[3] < 1e-4
     assert np.abs(rho.lift(restricted.x) - full.x).max() < 1e-6
 
 
@@ -157,3 +161,22 @@ def test_the_event_based_update_moves_the_next_steps_end_by_the_deviation_and_no
         HZDController(robot, {**params, "event_output": "knee"})
     with pytest.raises(InputError, match=r"x_minus.theta_r': missing"):
         HZDController(robot, {**params, "x_minus": {}})
+
+
+def test_the_gait_search_is_the_same_in_worker_processes():
+    """One iteration of the search from fivelink-hzd-unstable's cold start, its Jacobian's columns in
+    one process and in two: the same point, bit for bit, and the same count of hybrid-model steps
+    (those walked in the workers counted)."""
+    search = load_gait_search("fivelink-hzd-unstable")
+    robot = load_robot(search.robot)
+    model = HybridModel(robot, Ground(0.0, search.friction), CONTROLLERS["passive"](robot, {}),
+                        max_step_duration=search.max_step_duration_s, min_hip_height=search.min_hip_height_m,
+                        tolerance=search.tolerance)
+    builder = GaitBuilder(model, list(search.outputs), search.phase_function, search.degree,
+                          settings={**search.settings, "deadbeat_fraction": 0.0})
+    problem = GaitProblem(search.speed_mps, search.torque_limit_Nm, search.min_clearance_m)
+    found = [GaitOptimizer(builder, problem, search.start, list(search.chart), workers)
+             for workers in (1, 2)]
+    results = [optimizer.admissible_gait(search.start, max_iterations=1) for optimizer in found]
+    assert np.array_equal(results[0].z, results[1].z) and not np.array_equal(results[0].z, search.start)
+    assert found[0].evaluations == found[1].evaluations > len(search.start)

@@ -57,3 +57,45 @@ def test_a_kept_jacobian_finds_the_same_fixed_point_with_fewer_maps():
     assert maps_kept < len(calls)
     np.testing.assert_allclose(kept.x, fresh.x, atol=1e-9)
     np.testing.assert_allclose(kept.eigenvalues, reference.eigenvalues, atol=1e-6)
+
+
+def _falls_past_one(x):
+    """A map that fails (a walker that falls) where x[0] > 1."""
+    from bipedsim.errors import Fall
+
+    if x[0] > 1:
+        raise Fall("hip below 0.3 m", 0.25)
+    return turning_map(x)
+
+
+def test_a_jacobian_in_worker_processes_is_the_serial_one_bit_for_bit():
+    """The 2n maps of a central-difference Jacobian run in forked workers with the same result, in
+    order; a nested `forked_map` (a worker's own Jacobian) runs serially in its worker."""
+    from bipedsim.numerics import central_difference_jacobian, forked_map
+
+    x = np.array([0.7, 0.1, 0.3, -0.2])
+    serial = central_difference_jacobian(turning_map, x, 1e-6)
+    assert np.array_equal(central_difference_jacobian(turning_map, x, 1e-6, workers=2), serial)
+    nested = forked_map(lambda y: central_difference_jacobian(turning_map, y, 1e-6, workers=2), [x, x + 0.1], 2)
+    assert np.array_equal(nested[0], serial)
+    np.testing.assert_allclose(nested[1], central_difference_jacobian(turning_map, x + 0.1, 1e-6), atol=0)
+
+
+def test_a_fall_in_a_worker_reaches_the_caller_as_a_fall():
+    from bipedsim.errors import Fall
+    from bipedsim.numerics import forked_map
+
+    with pytest.raises(Fall, match="hip below 0.3 m at t = 0.250 s") as raised:
+        forked_map(_falls_past_one, [np.zeros(4), np.full(4, 2.0)], 2)
+    assert raised.value.time == 0.25
+
+
+def test_broydens_update_meets_the_secant_condition_and_changes_nothing_across_the_step():
+    from bipedsim.numerics import broyden_update
+
+    rng = np.random.default_rng(3)
+    J, dx, df = rng.normal(size=(5, 3)), rng.normal(size=3), rng.normal(size=5)
+    updated = broyden_update(J, dx, df)
+    np.testing.assert_allclose(updated @ dx, df, atol=1e-12)
+    across = np.cross(dx, rng.normal(size=3))  # orthogonal to the step
+    np.testing.assert_allclose(updated @ across, J @ across, atol=1e-12)

@@ -68,10 +68,11 @@ def lqr_gain(A: np.ndarray, B: np.ndarray, weight: float) -> np.ndarray:
     return -np.linalg.solve(R + B.T @ X @ B, B.T @ X @ A)
 
 
-def design_event_update(model: HybridModel, params: dict[str, Any], output: str, weight: float = 1.0) -> EventUpdate:
+def design_event_update(model: HybridModel, params: dict[str, Any], output: str, weight: float = 1.0,
+                        workers: int = 1) -> EventUpdate:
     """The event-based update of `output` that stabilises the HZD gait `params` (whose `x_minus` is its
     orbit's pre-impact state) on `model`, the rigid model at the analysis tolerance; see the module doc.
-    `model.controller` is replaced.
+    `model.controller` is replaced; the Jacobians' columns are computed in `workers` processes.
 
     Raises:
         InputError: `output` is not one of the gait's outputs, or the gait has no x_minus.
@@ -96,11 +97,12 @@ def design_event_update(model: HybridModel, params: dict[str, Any], output: str,
     if residual > 1e-6:
         raise FixedPointError(f"event-based update: the gait's x_minus is not its fixed point (|P(x) - x| = "
                               f"{residual:.1e}); design the update at the orbit")
-    A = jacobian(P, x, JACOBIAN_STEP)
+    A = jacobian(P, x, JACOBIAN_STEP, workers)
     B = (return_map(_shifted(params, row, JACOBIAN_STEP))(x)
          - return_map(_shifted(params, row, -JACOBIAN_STEP))(x))[:, None] / (2 * JACOBIAN_STEP)
     K = lqr_gain(A, B, weight)[0]
     closed = {**params, "event_output": output, "event_gains": dict(zip(robot.section_names, map(float, K)))}
     model.controller = HZDController(robot, closed)
-    fixed_point = find_fixed_point(model.return_map, x, step=JACOBIAN_STEP, neutral=robot.neutral_section_index)
+    fixed_point = find_fixed_point(model.return_map, x, step=JACOBIAN_STEP, neutral=robot.neutral_section_index,
+                                   workers=workers)
     return EventUpdate(output, K, closed, sorted_eigenvalues(A), sorted_eigenvalues(A + np.outer(B, K)), fixed_point)

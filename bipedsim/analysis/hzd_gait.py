@@ -26,6 +26,7 @@ from bipedsim.analysis.zero_dynamics import RestrictedMap
 from bipedsim.dynamics.kinematics import FUNCTIONS, Kinematics, kinematic_function
 from bipedsim.engines.hybrid import HybridModel, HybridStep
 from bipedsim.errors import BipedsimError, FixedPointError, InputError
+from bipedsim.numerics import broyden_update, central_difference_jacobian, forked_map
 from controllers.bezier import Bezier
 from controllers.hzd import HZDController
 
@@ -232,6 +233,11 @@ class GaitOptimizer:
     """Steps kept, per decision variable, most recent first: one iteration's finite-difference points
     and its trial point (every step keeps its flows, about 20 kB on the five-link biped)."""
 
+    BROYDEN_AGREEMENT = 0.5
+    """`admissible_gait` updates the constraints' Jacobian by Broyden's rank-one formula (one step per
+    iteration instead of one per variable) while the last one predicted the accepted step's drop of
+    the squared residual to within this fraction, and computes it afresh by finite differences where
+    it did not."""
     RESIDUAL_TOLERANCE = 1e-7
     """`admissible_gait` stops when every residual is below this, a tenth of the admissibility tolerance:
     the search's steps, integrated to 1e-7, leave the residuals a floor of about 1e-8 on which least
@@ -258,13 +264,16 @@ class GaitOptimizer:
     """Forward-difference step of the spectral radius's gradient in z (it carries the Jacobian's error
     of about EIGENVALUE_TOLERANCE / EIGENVALUE_STEP = 1e-4, so a smaller one would differentiate noise)."""
 
-    def __init__(self, builder: GaitBuilder, problem: GaitProblem, z0: np.ndarray, chart: list[str] | None = None):
-        self.builder, self.problem = builder, problem
+    def __init__(self, builder: GaitBuilder, problem: GaitProblem, z0: np.ndarray, chart: list[str] | None = None,
+                 workers: int = 1):
+        self.builder, self.problem, self.workers = builder, problem, workers
         self.robot, self.model = builder.robot, builder.model
         self._cache: OrderedDict[bytes, GaitStep | None] = OrderedDict()
         self._eigenvalues: OrderedDict[bytes, np.ndarray | None] = OrderedDict()
         self._cache_size = self.CACHED_STEPS_PER_VARIABLE * (len(z0) + 1)
         self.evaluations = 0
+        self.fresh_jacobians = 0
+        """Finite-difference Jacobians of the constraints computed (the other iterations' are Broyden's)."""
         self._weight = self.robot.mass * 9.81
         first = self.step(z0)
         if first is None:
@@ -353,8 +362,7 @@ class GaitOptimizer:
             model.controller = HZDController(self.robot, params)
             try:
                 rho = RestrictedMap(model, model.controller, x, self.chart)
-                c, h = rho.coordinates(x), self.EIGENVALUE_STEP
-                J = np.column_stack([(rho(c + h * e) - rho(c - h * e)) / (2 * h) for e in np.eye(len(c))])
+                J = central_difference_jacobian(rho, rho.coordinates(x), self.EIGENVALUE_STEP, self.workers)
                 self._eigenvalues[key] = np.linalg.eigvals(J)
             except BipedsimError:
                 self._eigenvalues[key] = None
@@ -369,18 +377,21 @@ class GaitOptimizer:
         return -1.0 if eigenvalues is None else self.problem.max_eigenvalue - float(np.abs(eigenvalues).max())
 
     def admissible_gait(self, z0: np.ndarray, progress: Callable[[str, int, dict[str, float]], None] | None = None,
-                        max_iterations: int = 100) -> OptimizedGait:
+                        max_iterations: int = 200) -> OptimizedGait:
         """An admissible periodic gait at the target speed near z0: trust-region least squares (scipy's
         `least_squares`) on the equalities and the violated inequalities, at most `max_iterations`
-        iterations. With `problem.max_eigenvalue`, a violated bound
-        on the restricted map's spectral radius is one more residual, its gradient by forward
-        differences of EIGENVALUE_GRADIENT_STEP (the others' by steps of 1e-6).
-        `progress(phase, iteration, {quantity: value})` once per Jacobian."""
+        iterations. The constraints' Jacobian is Broyden's update of the last one while that predicted
+        the step well (BROYDEN_AGREEMENT), else forward differences of 1e-6 max(1, |z_i|), its columns
+        in `workers` processes. With `problem.max_eigenvalue`, a violated bound on the restricted map's
+        spectral radius is one more residual, its gradient by forward differences of
+        EIGENVALUE_GRADIENT_STEP. `progress(phase, iteration, {quantity: value})` once per Jacobian."""
         from scipy.optimize import least_squares
 
         tick = progress or (lambda *args: None)
         bound = self.problem.max_eigenvalue
         iteration = [0]
+        last: dict[str, np.ndarray] = {}
+        """The last iteration's z, constraints and their Jacobian."""
 
         def constraints(z: np.ndarray) -> np.ndarray:
             return np.concatenate([self.equality(z), np.minimum(self.inequality(z) - self.INEQUALITY_TARGET, 0.0)])
@@ -392,15 +403,28 @@ class GaitOptimizer:
             r = constraints(z)
             return r if bound is None else np.append(r, aimed(z))
 
+        def secant_fits(z: np.ndarray, r: np.ndarray) -> bool:
+            """Did the last Jacobian predict the accepted step's drop of |r|^2 to within BROYDEN_AGREEMENT?"""
+            if "J" not in last:
+                return False
+            predicted = last["r"] + last["J"] @ (z - last["z"])
+            drop = last["r"] @ last["r"] - predicted @ predicted
+            return drop > 0 and (last["r"] @ last["r"] - r @ r) >= self.BROYDEN_AGREEMENT * drop
+
         def jacobian(z: np.ndarray) -> np.ndarray:
-            base, steps = constraints(z), 1e-6 * np.maximum(1.0, np.abs(z))
-            J = np.column_stack([(constraints(z + h * e) - base) / h for h, e in zip(steps, np.eye(len(z)))])
+            base = constraints(z)
+            if secant_fits(z, base):
+                J = broyden_update(last["J"], z - last["z"], base - last["r"])
+            else:
+                J = self._forward_differences(constraints, z, base)
+                self.fresh_jacobians += 1
+            last.update(z=z.copy(), r=base, J=J)
             iteration[0] += 1
-            report = {"largest violation": float(np.abs(base).max())}
+            report = {"largest violation": float(np.abs(base).max()), "finite-difference Jacobians": self.fresh_jacobians}
             if bound is not None:
-                margin, h = aimed(z), self.EIGENVALUE_GRADIENT_STEP
-                row = np.zeros(len(z)) if margin == 0 else np.array(
-                    [(aimed(z + h * e) - margin) / h for e in np.eye(len(z))])
+                margin = np.array([aimed(z)])
+                row = np.zeros((1, len(z))) if margin[0] == 0 else self._forward_differences(
+                    lambda z: np.array([aimed(z)]), z, margin, self.EIGENVALUE_GRADIENT_STEP)
                 J = np.vstack([J, row])
                 report["spectral radius"] = bound - self.eigenvalue_margin(z)
             tick("admissible gait", iteration[0], report)
@@ -421,8 +445,9 @@ class GaitOptimizer:
     def solve(self, z0: np.ndarray, max_iterations: int = 60,
               progress: Callable[[str, int, dict[str, float]], None] | None = None) -> OptimizedGait:
         """Eq. 68 from z0: `admissible_gait`, then scipy's trust-region SQP (`trust-constr`, BFGS
-        Hessians, finite-difference gradients) under every constraint from there; the first phase's
-        gait is kept where the second ends on one that is not admissible or costs more.
+        Hessians, forward-difference gradients in `workers` processes) under every constraint from
+        there; the first phase's gait is kept where the second ends on one that is not admissible or
+        costs more.
         `progress` as `admissible_gait`'s."""
         from scipy.optimize import BFGS, NonlinearConstraint, minimize
 
@@ -435,15 +460,45 @@ class GaitOptimizer:
             tick("eq. 68", iteration[0], {"cost": float(state.fun), "largest violation": float(state.constr_violation)})
             return False
 
-        result = minimize(self.objective, first.z, method="trust-constr", jac="2-point", hess=BFGS(),
-                          constraints=[NonlinearConstraint(self.equality, 0.0, 0.0, jac="2-point", hess=BFGS()),
-                                       NonlinearConstraint(self.inequality, 0.0, np.inf, jac="2-point", hess=BFGS())],
+        n_equalities = len(self.equality(first.z))
+        rows: dict[str, Any] = {}
+
+        def derivatives(z: np.ndarray) -> np.ndarray:
+            """d(objective, equality, inequality)/dz by `_forward_differences`: one set of steps for all
+            three, computed once per point."""
+            if rows.get("z") != z.tobytes():
+                def f(z: np.ndarray) -> np.ndarray:
+                    return np.concatenate([[self.objective(z)], self.equality(z), self.inequality(z)])
+                rows.update(z=z.tobytes(), J=self._forward_differences(f, z, f(z)))
+            return rows["J"]
+
+        result = minimize(self.objective, first.z, method="trust-constr", jac=lambda z: derivatives(z)[0], hess=BFGS(),
+                          constraints=[NonlinearConstraint(self.equality, 0.0, 0.0, hess=BFGS(),
+                                                           jac=lambda z: derivatives(z)[1:1 + n_equalities]),
+                                       NonlinearConstraint(self.inequality, 0.0, np.inf, hess=BFGS(),
+                                                           jac=lambda z: derivatives(z)[1 + n_equalities:])],
                           callback=callback, options={"maxiter": max_iterations, "initial_tr_radius": 0.02,
-                                                      "xtol": 1e-9, "gtol": 1e-6, "finite_diff_rel_step": 1e-6})
+                                                      "xtol": 1e-9, "gtol": 1e-6})
         if self._admissible(result.x) and not (first.success and first.cost <= self.objective(result.x)):
             return self._result(result.x, iteration[0], f"eq. 68: {result.message}")
         return self._result(first.z, iteration[0], f"eq. 68: {result.message}; it ended on a gait that is not "
                                                    "admissible or costs more: the first phase's gait is kept")
+
+    def _forward_differences(self, f: Callable[[np.ndarray], np.ndarray], z: np.ndarray, fz: np.ndarray,
+                             step: float | None = None) -> np.ndarray:
+        """df/dz by forward differences, fz = f(z), of `step` in every z_i (default 1e-6 max(1, |z_i|)),
+        the columns in `workers` forked processes (`forked_map`); the steps walked in a worker are
+        counted in `evaluations` too."""
+        steps = 1e-6 * np.maximum(1.0, np.abs(z)) if step is None else np.full(len(z), step)
+        start = self.evaluations
+
+        def counted(point: np.ndarray) -> tuple[np.ndarray, int]:
+            before = self.evaluations
+            return f(point), self.evaluations - before
+
+        columns = forked_map(counted, [z + h * e for h, e in zip(steps, np.eye(len(z)))], self.workers)
+        self.evaluations = start + sum(walked for _, walked in columns)
+        return np.column_stack([(fp - fz) / h for (fp, _), h in zip(columns, steps)])
 
     def _result(self, z: np.ndarray, iterations: int, message: str) -> OptimizedGait:
         gait = self.step(z)
@@ -494,7 +549,7 @@ class DesignedGait:
 
 def design_gait(model: HybridModel, analysis_model: HybridModel, design: GaitDesign, problem: GaitProblem,
                 progress: Callable[[str, int, dict[str, float]], None] | None = None,
-                minimize_cost: bool = False) -> DesignedGait:
+                minimize_cost: bool = False, workers: int = 1) -> DesignedGait:
     """A periodic HZD gait from a cold start (tutorial sec. 5.4), then its closed-loop analysis.
 
     The search (on `model`, whose controller it replaces, with the correction off: the gait's ends are
@@ -504,7 +559,8 @@ def design_gait(model: HybridModel, analysis_model: HybridModel, design: GaitDes
     map's Jacobian per variable: only near a periodic gait is it worth that. The analysis, on
     `analysis_model` (the same robot and ground at the analysis tolerance), runs the gait under the
     design's settings: the full-state fixed point and eigenvalues by Newton from the search's x-, and
-    the restricted map's (Theorem 15) in the design's chart.
+    the restricted map's (Theorem 15) in the design's chart. Every finite-difference Jacobian's columns
+    are computed in `workers` forked processes; the result does not depend on their number.
 
     Raises:
         FixedPointError: the start falls within its first step, or Newton fails on the closed loop.
@@ -517,11 +573,11 @@ def design_gait(model: HybridModel, analysis_model: HybridModel, design: GaitDes
     start = perf_counter()
     builder = GaitBuilder(model, design.outputs, design.phase_function, design.degree,
                           settings={**design.settings, "deadbeat_fraction": 0.0})
-    optimizer = GaitOptimizer(builder, replace(problem, max_eigenvalue=None), design.z0, design.chart)
+    optimizer = GaitOptimizer(builder, replace(problem, max_eigenvalue=None), design.z0, design.chart, workers)
     search = (optimizer.solve if minimize_cost else optimizer.admissible_gait)(design.z0, progress=progress)
     seconds["search"], steps = perf_counter() - start, optimizer.evaluations
     if problem.max_eigenvalue is not None:
-        optimizer = GaitOptimizer(builder, problem, search.z, design.chart)
+        optimizer = GaitOptimizer(builder, problem, search.z, design.chart, workers)
         search = optimizer.admissible_gait(search.z, progress)
         seconds["eigenvalue bound"] = perf_counter() - start - seconds["search"]
         steps += optimizer.evaluations
@@ -529,9 +585,10 @@ def design_gait(model: HybridModel, analysis_model: HybridModel, design: GaitDes
     x, interior = optimizer.split(search.z)
     params = {**builder.params(x, interior), **design.settings}
     analysis_model.controller = HZDController(model.robot, params)
-    fixed_point = find_fixed_point(analysis_model.return_map, x, step=1e-6, neutral=model.robot.neutral_section_index)
+    fixed_point = find_fixed_point(analysis_model.return_map, x, step=1e-6, neutral=model.robot.neutral_section_index,
+                                   workers=workers)
     params["x_minus"] = dict(zip(model.robot.section_names, map(float, fixed_point.x)))  # the orbit's, to 1e-11
     rho = RestrictedMap(analysis_model, analysis_model.controller, fixed_point.x, design.chart)
-    restricted = find_fixed_point(rho, rho.coordinates(fixed_point.x), step=1e-6)
+    restricted = find_fixed_point(rho, rho.coordinates(fixed_point.x), step=1e-6, workers=workers)
     seconds["analysis"] = perf_counter() - start
     return DesignedGait(search, params, fixed_point, restricted.eigenvalues, seconds, steps)

@@ -51,9 +51,9 @@ class FixedPoint:
         return float(np.abs(self.eigenvalues).max())
 
 
-def jacobian(P: ReturnMap, x: np.ndarray, step: float) -> np.ndarray:
-    """DP(x) by central differences with step `step` in every coordinate."""
-    return central_difference_jacobian(P, x, step)
+def jacobian(P: ReturnMap, x: np.ndarray, step: float, workers: int = 1) -> np.ndarray:
+    """DP(x) by central differences with step `step` in every coordinate, in `workers` processes."""
+    return central_difference_jacobian(P, x, step, workers)
 
 
 def sorted_eigenvalues(J: np.ndarray) -> np.ndarray:
@@ -63,14 +63,16 @@ def sorted_eigenvalues(J: np.ndarray) -> np.ndarray:
 
 
 def find_fixed_point(P: ReturnMap, x0: np.ndarray, tol: float = 1e-10, max_iterations: int = 20,
-                     step: float = 1e-6, neutral: tuple[int, ...] = ()) -> FixedPoint:
+                     step: float = 1e-6, neutral: tuple[int, ...] = (), workers: int = 1) -> FixedPoint:
     """Solve P(x) = x by Newton's method (`bipedsim.numerics.newton`) with a central-difference Jacobian.
 
     Each iteration solves (DP - I) dx = x - P(x) in the coordinates that are not `neutral` (those stay
     at their value in x0); a step that does not reduce the residual, or on which the map fails (the
     walker falls), is halved (up to 10 times). `step` is the central-difference step of the Jacobian.
     DP is kept between iterations while the steps it gives cut the residual tenfold (one map per
-    iteration instead of 2n + 1) and computed afresh at the fixed point for the eigenvalues.
+    iteration instead of 2n + 1) and computed afresh at the fixed point for the eigenvalues. Its 2n maps
+    run in `workers` processes forked from this one: P must be a function of x alone (what it
+    changes in its own state is lost with the worker).
     No warm-up walk is needed: an unstable orbit is found as well as a stable one.
 
     Raises:
@@ -92,7 +94,7 @@ def find_fixed_point(P: ReturnMap, x0: np.ndarray, tol: float = 1e-10, max_itera
         return (P(x) - x)[free]
 
     def derivative(z: np.ndarray) -> np.ndarray:
-        full["J"] = jacobian(P, embed(z), step)
+        full["J"] = jacobian(P, embed(z), step, workers)
         return full["J"][np.ix_(free, free)] - np.eye(len(free))
 
     solution = newton(residual, x0[free], tol=tol, max_iterations=max_iterations, jacobian=derivative,

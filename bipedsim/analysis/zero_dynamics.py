@@ -93,7 +93,9 @@ class RestrictedMap:
         return np.concatenate([values[1:], rows @ rates])
 
     def lift(self, z: np.ndarray) -> np.ndarray:
-        """The section state on S n Z with coordinates z."""
+        """The section state on S n Z with coordinates z: Newton from the x_guess the map was made with,
+        whatever was lifted before, so that rho(z) depends on z alone (and a Jacobian's columns may be
+        computed in any order, in any process)."""
         controller, n = self.controller, self._n
         k = self.dimension // 2
 
@@ -110,9 +112,7 @@ class RestrictedMap:
         J_y, V, q = self._jacobians(angles)
         A = np.vstack([J_y, self._chart_values(angles, V, q)[1]])
         rates = np.linalg.solve(A, np.concatenate([np.zeros(J_y.shape[0]), z[k:]]))
-        x = np.concatenate([angles, rates])
-        self._x_guess = x
-        return x
+        return np.concatenate([angles, rates])
 
     def __call__(self, z: np.ndarray) -> np.ndarray:
         return self.coordinates(self.model.return_map(self.lift(z)))
