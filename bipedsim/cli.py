@@ -50,6 +50,11 @@ def _fmt(x, unit: str = "", digits: int = 4) -> str:
     return f"{x:.{digits}g} {unit}".rstrip()
 
 
+def _workers(args) -> int:
+    """--workers, else one process per core."""
+    return args.workers or os.cpu_count() or 1
+
+
 def _writable(option: str, path: str | None) -> None:
     """Fail before a long run if an output file cannot be written (a file this creates to find out is
     removed again: a run that fails writes nothing rather than an empty file)."""
@@ -257,7 +262,8 @@ def _continuation(args, engines: tuple[str, ...]) -> int:
     results = {}
     for engine in engines:
         with _bar(args, None, "map", f"{engine}: continuation in {key}") as bar:
-            rows = runner.continuation(args.scenario, key, values, engine, args.set, progress=bar.update)
+            rows = runner.continuation(args.scenario, key, values, engine, args.set, progress=bar.update,
+                                       workers=_workers(args))
         results[engine] = {"rows": rows, "bifurcations": runner.bifurcations(rows)}
     _write_json(args.json, {"scenario": args.scenario, "key": key, **(
         {"engine": engines[0], **results[engines[0]]} if len(engines) == 1 else results)})
@@ -295,7 +301,7 @@ def cmd_analyze(args) -> int:
     for engine in engines:
         try:
             with _bar(args, None, "map", f"{engine}: return maps") as bar:
-                analysis = runner.analyze(scenario, engine, progress=bar.update)
+                analysis = runner.analyze(scenario, engine, progress=bar.update, workers=_workers(args))
         except FixedPointError as exc:
             print(f"{scenario.name} ({engine}): no fixed point: {exc}", file=sys.stderr)
             _write_json(args.json, {"scenario": scenario.name, "engine": engine, "error": str(exc), **results})
@@ -367,7 +373,7 @@ def cmd_optimize(args) -> int:
                   ", ".join(f"{k} {v:.3g}" for k, v in values.items()), file=sys.stderr, flush=True)
 
     designed, gait = runner.optimize(search, args.max_eigenvalue, progress, args.minimize_cost,
-                                     args.workers or os.cpu_count() or 1)
+                                     _workers(args))
     write_gait(out, gait)
     summary = {"scenario": search.name, "gait_file": str(out), **gait.to_json()}
     _write_json(args.json, summary)
@@ -402,7 +408,7 @@ def cmd_stabilize(args) -> int:
     _writable("--out", args.out)
     _writable("--json", args.json)
     start = time.perf_counter()
-    update, gait = runner.stabilize(scenario, args.output, args.weight, args.workers or os.cpu_count() or 1)
+    update, gait = runner.stabilize(scenario, args.output, args.weight, _workers(args))
     seconds = time.perf_counter() - start
     write_gait(args.out, gait)
     _write_json(args.json, {"scenario": scenario.name, "gait_file": args.out, "seconds": seconds,
@@ -428,7 +434,7 @@ def cmd_sweep(args) -> int:
     _writable("--json", args.json)
     with _bar(args, len(args.values), "run", f"sweeping {args.key}") as bar:
         rows = runner.sweep(args.scenario, args.key, args.values, args.steps, args.set,
-                            args.workers or os.cpu_count() or 1, progress=bar.update)
+                            _workers(args), progress=bar.update)
     _write_json(args.json, {"scenario": args.scenario, "key": args.key, "steps": args.steps, "rows": rows})
     speeds = [r["mean_speed_mps"] for r in rows]
     walked = all(r["steps_completed"] == args.steps and r["converged"] for r in rows)
@@ -460,7 +466,7 @@ def cmd_stress(args) -> int:
     _writable("--json", args.json)
     with _bar(args, len(args.values) + args.bisections, "run", f"{args.kind} on {scenario.name}") as bar:
         result = runner.stress(args.scenario, args.kind, args.values, args.steps, args.set,
-                               args.workers or os.cpu_count() or 1, args.bisections, args.at_step, progress=bar.update)
+                               _workers(args), args.bisections, args.at_step, progress=bar.update)
     _write_json(args.json, result)
     unit = f" {result['unit']}" if result["unit"] else ""
     when = "from the start" if result["at_step"] is None else \
@@ -537,7 +543,7 @@ def cmd_report(args) -> int:
     title = gait.label
     try:
         with _bar(args, None, "map", f"{args.engine}: fixed point") as bar:
-            analysis = runner.analyze(built.scenario, args.engine, progress=bar.update)
+            analysis = runner.analyze(built.scenario, args.engine, progress=bar.update, workers=_workers(args))
         gait.fixed_point = analysis.fixed_point.x
         eigenvalues = analysis.fixed_point.eigenvalues
     except FixedPointError as exc:
@@ -698,6 +704,7 @@ def build_parser() -> argparse.ArgumentParser:
                               "TO (in the key's unit), each Newton solve started from the last two fixed points; "
                               "prints and writes (--json) the parameter, fixed point, eigenvalues and stability, and "
                               "where the branch changes stability (period doubling, fold, Neimark-Sacker)")
+    jacobian_workers(analyze)
     analyze.set_defaults(func=cmd_analyze)
 
     optimize = sub.add_parser("optimize", help="search a periodic HZD gait from the scenario's cold start "
@@ -737,6 +744,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="engine whose fixed point and eigenvalues are drawn (default: mujoco, the run's own)")
     scenario_overrides(report)
     quiet(report)
+    jacobian_workers(report)
     report.set_defaults(func=cmd_report)
 
     compare = sub.add_parser("compare", help="two runs, two engines or two scenarios side by side: a table and "

@@ -41,17 +41,27 @@ def _apply_forked_task(item):
     return _forked_task(item)
 
 
-def forked_map(f: Callable, items: Sequence, workers: int) -> list:
+def forked_map(f: Callable, items: Sequence, workers: int, done: Callable[[], None] | None = None) -> list:
     """[f(item) for item in items] in `workers` processes forked from this one: they inherit f and
     everything it holds (a model, a controller, caches), so only the items and the results are
-    pickled. Serial with one worker or one item, and inside a worker."""
+    pickled. Serial with one worker or one item, and inside a worker. `done()` is called in this
+    process as each result comes in (a progress bar's tick)."""
     global _forked_task
+    tick = done or (lambda: None)
     if workers <= 1 or len(items) <= 1 or _in_worker:
-        return [f(item) for item in items]
+        results = []
+        for item in items:
+            results.append(f(item))
+            tick()
+        return results
     _forked_task = f
     try:
         with multiprocessing.get_context("fork").Pool(min(workers, len(items)), initializer=_start_worker) as pool:
-            return pool.map(_apply_forked_task, items, chunksize=1)
+            results = []
+            for result in pool.imap(_apply_forked_task, items):
+                results.append(result)
+                tick()
+            return results
     finally:
         _forked_task = None
 
@@ -62,11 +72,12 @@ def broyden_update(J: np.ndarray, dx: np.ndarray, df: np.ndarray) -> np.ndarray:
     return J + np.outer(df - J @ dx, dx) / float(dx @ dx)
 
 
-def central_difference_jacobian(f: Residual, x: np.ndarray, step: float, workers: int = 1) -> np.ndarray:
+def central_difference_jacobian(f: Residual, x: np.ndarray, step: float, workers: int = 1,
+                                done: Callable[[], None] | None = None) -> np.ndarray:
     """df/dx at x by central differences with step `step` in every coordinate; the 2n evaluations in
-    `workers` forked processes (`forked_map`)."""
+    `workers` forked processes, `done()` after each (`forked_map`)."""
     points = [x + sign * step * e for e in np.eye(len(x)) for sign in (1.0, -1.0)]
-    values = forked_map(f, points, workers)
+    values = forked_map(f, points, workers, done)
     return np.column_stack([(values[2 * i] - values[2 * i + 1]) / (2 * step) for i in range(len(x))])
 
 

@@ -285,14 +285,15 @@ def _section_seed(built: Setup, engine: str) -> tuple[np.ndarray, str]:
 
 
 def analyze(scenario: Scenario, engine: str, progress: Callable[[], None] | None = None,
-            seed: np.ndarray | None = None) -> Analysis:
+            seed: np.ndarray | None = None, workers: int = 1) -> Analysis:
     """Find the period-one gait of the scenario on `engine` ('hybrid' or 'mujoco') and linearize it, on
     the guard of the scenario's section domain (`analysis.section`; default: the footstrike).
 
     Newton's method (at ANALYSIS_TOLERANCE on the hybrid engine) starts from `seed` (section
     coordinates), or else from the scenario's initial state carried to the section
-    (`_section_seed`): it needs no stable walk, and finds unstable orbits. `progress` is called
-    after the walk to the section and after each return-map evaluation.
+    (`_section_seed`): it needs no stable walk, and finds unstable orbits. The Jacobians' maps run in
+    `workers` processes; the result does not depend on their number. `progress` is called after the
+    walk to the section and after each return-map evaluation.
 
     Raises:
         FixedPointError: Newton's method failed (the message says where and why).
@@ -300,14 +301,6 @@ def analyze(scenario: Scenario, engine: str, progress: Callable[[], None] | None
     built = setup(scenario)
     robot = built.robot
     tick = progress or (lambda: None)
-
-    def counted(return_map: Callable[[np.ndarray], np.ndarray]) -> Callable[[np.ndarray], np.ndarray]:
-        def evaluate(x: np.ndarray) -> np.ndarray:
-            x_next = return_map(x)
-            tick()
-            return x_next
-        return evaluate
-
     if seed is None:
         seed, seeded_by = _section_seed(built, engine)
     else:
@@ -318,8 +311,8 @@ def analyze(scenario: Scenario, engine: str, progress: Callable[[], None] | None
         model = built.hybrid()
         # A rigid footstrike cannot turn a walker with a free heading that is not turning: the heading
         # is neutral (its eigenvalue 1 is left out).
-        fp = find_fixed_point(counted(model.return_map), x0, step=scenario.jacobian_step[engine],
-                              neutral=robot.neutral_section_index)
+        fp = find_fixed_point(model.return_map, x0, step=scenario.jacobian_step[engine],
+                              neutral=robot.neutral_section_index, workers=workers, progress=tick)
         period = model.section_to_section(fp.x)[1]
         gait = model.gait_step(fp.x)
         return Analysis(engine, built, fp, model.post_impact(fp.x), period, model.section.name, seeded_by,
@@ -328,7 +321,8 @@ def analyze(scenario: Scenario, engine: str, progress: Callable[[], None] | None
     sim = built.simulation()
     # No neutral coordinates here: MuJoCo's soft footstrike loads both feet for a moment, and on a slope
     # that turns a walker with a free heading (models/compass3d_divider/README.md).
-    fp = find_fixed_point(counted(sim.return_map), x0, tol=1e-9, step=scenario.jacobian_step[engine])
+    fp = find_fixed_point(sim.return_map, x0, tol=1e-9, step=scenario.jacobian_step[engine], workers=workers,
+                          progress=tick)
     _, period, result = sim.section_to_section(fp.x)
     post_impact = result.steps[0].post_impact if sim.section.relabel else None
     return Analysis(engine, built, fp, post_impact, period, sim.section.name, seeded_by)
@@ -340,13 +334,13 @@ CONTINUATION_KEYS = ("fixed_point", "eigenvalues", "eigenvalue_magnitudes", "max
 
 
 def continuation(name: str, key: str, values: list[float], engine: str, overrides: list[str] | None = None,
-                 progress: Callable[[], None] | None = None) -> list[dict]:
+                 progress: Callable[[], None] | None = None, workers: int = 1) -> list[dict]:
     """Follow the period-one gait of scenario `name` along the values of the dotted key `key`, on
     `engine`: one row per value with CONTINUATION_KEYS of its analysis, or its 'error'.
 
     The first value's Newton starts as `analyze`'s; each next one from the secant through the last two
     fixed points found (natural-parameter continuation with a linear predictor), so that the branch is
-    followed through the values where it is unstable. `progress` is called as `analyze`'s.
+    followed through the values where it is unstable. `progress` and `workers` as `analyze`'s.
     """
     rows: list[dict] = []
     found: list[tuple[float, np.ndarray]] = []
@@ -359,7 +353,7 @@ def continuation(name: str, key: str, values: list[float], engine: str, override
             (p0, x0), (p1, x1) = found[-2:]
             seed = x1 + (x1 - x0) * (value - p1) / (p1 - p0)
         try:
-            summary = analyze(scenario, engine, progress, seed=seed).summary()
+            summary = analyze(scenario, engine, progress, seed=seed, workers=workers).summary()
         except FixedPointError as exc:
             rows.append({"value": value, "error": str(exc)})
             continue

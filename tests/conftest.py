@@ -1,6 +1,7 @@
 """Shared fixtures: every model folder in models/ plus the free-floating test biped, and the analyses
 and walks that several test files need, computed once per session."""
 
+import os
 from functools import cache
 from pathlib import Path
 
@@ -30,8 +31,8 @@ def compass() -> Robot:
 
 @cache
 def analysis(scenario: str, engine: str) -> runner.Analysis:
-    """`bipedsim analyze SCENARIO --engine ENGINE`, once per session."""
-    return runner.analyze(load_scenario(scenario), engine)
+    """`bipedsim analyze SCENARIO --engine ENGINE` (one worker per core, as the command), once per session."""
+    return runner.analyze(load_scenario(scenario), engine, workers=os.cpu_count() or 1)
 
 
 @cache

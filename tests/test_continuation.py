@@ -80,3 +80,17 @@ def test_continuation_shows_the_compass_losing_stability_by_period_doubling(tmp_
 def test_bad_continuation_arguments_exit_2_naming_what_was_expected(arguments, message, capsys):
     assert main(["analyze", "compass-passive-slope", "--continue", *arguments]) == 2
     assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("engine", ["hybrid", "mujoco"])
+def test_an_analysis_in_worker_processes_is_the_serial_one(engine):
+    """`analyze --workers 2` runs the Jacobians' return maps in forked workers: the same fixed point
+    and Jacobian bit for bit (each map starts from its own state, on MuJoCo from reset data), and the
+    same count of maps reported as progress."""
+    scenario = load_scenario("compass-passive-slope")
+    ticks = {1: [], 2: []}
+    serial, forked = (runner.analyze(scenario, engine, progress=lambda w=workers: ticks[w].append(1), workers=workers)
+                      for workers in (1, 2))
+    assert np.array_equal(serial.fixed_point.x, forked.fixed_point.x)
+    assert np.array_equal(serial.fixed_point.jacobian, forked.fixed_point.jacobian)
+    assert len(ticks[1]) == len(ticks[2]) > 2 * len(serial.fixed_point.x)

@@ -51,9 +51,11 @@ class FixedPoint:
         return float(np.abs(self.eigenvalues).max())
 
 
-def jacobian(P: ReturnMap, x: np.ndarray, step: float, workers: int = 1) -> np.ndarray:
-    """DP(x) by central differences with step `step` in every coordinate, in `workers` processes."""
-    return central_difference_jacobian(P, x, step, workers)
+def jacobian(P: ReturnMap, x: np.ndarray, step: float, workers: int = 1,
+             done: Callable[[], None] | None = None) -> np.ndarray:
+    """DP(x) by central differences with step `step` in every coordinate, in `workers` processes,
+    `done()` after each map."""
+    return central_difference_jacobian(P, x, step, workers, done)
 
 
 def sorted_eigenvalues(J: np.ndarray) -> np.ndarray:
@@ -63,7 +65,8 @@ def sorted_eigenvalues(J: np.ndarray) -> np.ndarray:
 
 
 def find_fixed_point(P: ReturnMap, x0: np.ndarray, tol: float = 1e-10, max_iterations: int = 20,
-                     step: float = 1e-6, neutral: tuple[int, ...] = (), workers: int = 1) -> FixedPoint:
+                     step: float = 1e-6, neutral: tuple[int, ...] = (), workers: int = 1,
+                     progress: Callable[[], None] | None = None) -> FixedPoint:
     """Solve P(x) = x by Newton's method (`bipedsim.numerics.newton`) with a central-difference Jacobian.
 
     Each iteration solves (DP - I) dx = x - P(x) in the coordinates that are not `neutral` (those stay
@@ -72,7 +75,7 @@ def find_fixed_point(P: ReturnMap, x0: np.ndarray, tol: float = 1e-10, max_itera
     DP is kept between iterations while the steps it gives cut the residual tenfold (one map per
     iteration instead of 2n + 1) and computed afresh at the fixed point for the eigenvalues. Its 2n maps
     run in `workers` processes forked from this one: P must be a function of x alone (what it
-    changes in its own state is lost with the worker).
+    changes in its own state is lost with the worker). `progress()` is called after every map.
     No warm-up walk is needed: an unstable orbit is found as well as a stable one.
 
     Raises:
@@ -89,12 +92,16 @@ def find_fixed_point(P: ReturnMap, x0: np.ndarray, tol: float = 1e-10, max_itera
         x[free] = z
         return x
 
+    tick = progress or (lambda: None)
+
     def residual(z: np.ndarray) -> np.ndarray:
         x = embed(z)
-        return (P(x) - x)[free]
+        x_next = P(x)
+        tick()
+        return (x_next - x)[free]
 
     def derivative(z: np.ndarray) -> np.ndarray:
-        full["J"] = jacobian(P, embed(z), step, workers)
+        full["J"] = jacobian(P, embed(z), step, workers, tick)
         return full["J"][np.ix_(free, free)] - np.eye(len(free))
 
     solution = newton(residual, x0[free], tol=tol, max_iterations=max_iterations, jacobian=derivative,
