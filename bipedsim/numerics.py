@@ -48,20 +48,20 @@ def forked_map(f: Callable, items: Sequence, workers: int, done: Callable[[], No
     process as each result comes in (a progress bar's tick)."""
     global _forked_task
     tick = done or (lambda: None)
-    if workers <= 1 or len(items) <= 1 or _in_worker:
-        results = []
-        for item in items:
-            results.append(f(item))
+
+    def collected(results) -> list:
+        out = []
+        for result in results:
+            out.append(result)
             tick()
-        return results
+        return out
+
+    if workers <= 1 or len(items) <= 1 or _in_worker:
+        return collected(map(f, items))
     _forked_task = f
     try:
         with multiprocessing.get_context("fork").Pool(min(workers, len(items)), initializer=_start_worker) as pool:
-            results = []
-            for result in pool.imap(_apply_forked_task, items):
-                results.append(result)
-                tick()
-            return results
+            return collected(pool.imap(_apply_forked_task, items))
     finally:
         _forked_task = None
 
