@@ -19,13 +19,15 @@ class Bezier:
     """Bézier polynomials b(s) = sum_k alpha_k C(M, k) s^k (1 - s)^(M - k), one row of alpha per output."""
 
     alpha: np.ndarray  # (outputs, M + 1)
-    _differences: tuple = field(init=False, repr=False, compare=False)
-    """alpha, M diff(alpha) and M (M - 1) diff2(alpha): b, db/ds and d2b/ds2 on the bases of degree M, M-1, M-2."""
+    _stacked: np.ndarray = field(init=False, repr=False, compare=False)
+    """alpha, M diff(alpha) and M (M - 1) diff2(alpha) stacked, the derivatives' coefficients raised to
+    degree M: b, db/ds and d2b/ds2 on one Bernstein basis, from one matrix product."""
 
     def __post_init__(self):
         M = self.degree
-        second = M * (M - 1) * np.diff(self.alpha, n=2, axis=1) if M >= 2 else np.zeros((self.alpha.shape[0], 1))
-        object.__setattr__(self, "_differences", (self.alpha, M * np.diff(self.alpha, axis=1), second))
+        first = _elevate(M * np.diff(self.alpha, axis=1))
+        second = _elevate(_elevate(M * (M - 1) * np.diff(self.alpha, n=2, axis=1))) if M >= 2 else np.zeros_like(first)
+        object.__setattr__(self, "_stacked", np.vstack([self.alpha, first, second]))
 
     @property
     def degree(self) -> int:
@@ -33,10 +35,9 @@ class Bezier:
 
     def evaluate(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(b, db/ds, d2b/ds2) at s; db/ds = M sum_k (alpha_{k+1} - alpha_k) B_{k, M-1}(s), and so on."""
-        M = self.degree
-        value, first, second = self._differences
-        return (value @ _basis(M, s), first @ _basis(M - 1, s),
-                second @ _basis(M - 2, s) if M >= 2 else second[:, 0])
+        stacked = self._stacked @ _basis(self.degree, s)
+        n = self.alpha.shape[0]
+        return stacked[:n], stacked[n:2 * n], stacked[2 * n:]
 
     @staticmethod
     def fit(s: np.ndarray, values: np.ndarray, degree: int, end_slopes: tuple | None = None) -> "Bezier":
@@ -55,6 +56,15 @@ class Bezier:
         rhs = values - basis[:, fixed] @ alpha[:, fixed].T
         alpha[:, free] = np.linalg.lstsq(basis[:, free], rhs, rcond=None)[0].T
         return Bezier(alpha)
+
+
+def _elevate(coefficients: np.ndarray) -> np.ndarray:
+    """Bernstein coefficients (rows) of degree n - 1 raised to degree n, the same polynomials:
+    e_k = k / n c_(k-1) + (1 - k / n) c_k."""
+    n = coefficients.shape[1]
+    k = np.arange(n + 1) / n
+    padded = np.pad(coefficients, ((0, 0), (1, 1)))
+    return k * padded[:, :-1] + (1.0 - k) * padded[:, 1:]
 
 
 def _basis(M: int, s: float) -> np.ndarray:

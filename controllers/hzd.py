@@ -17,7 +17,9 @@ the gait's, which vanishes on the orbit. The feedback is eq. 57-58,
 
 with L_g L_f h and L_f^2 h from the Pinocchio dynamics under the active domain's constraints: with
 dy/dt = J_y v and d2y/dt2 = J_y dv/dt + drift, L_f^2 h = J_y a0 + drift, where
-J_y = G_h0 - h_d'(theta) G_theta and drift = drift_h0 - h_d' drift_theta - h_d'' theta_dot^2.
+J_y = G_h0 - h_d'(theta) G_theta and drift = drift_h0 - h_d' drift_theta - h_d'' theta_dot^2. The
+torques come from one linear solve of the constrained dynamics with the outputs' rows
+(`Dynamics.output_torques`), on one Pinocchio pass that the outputs' kinematics share.
 """
 
 from __future__ import annotations
@@ -73,7 +75,7 @@ class HZDController(Controller):
             raise InputError("key 'controller.params.phase': give the phase variable either as joint coefficients "
                              "(phase) or as a kinematic function (phase_function), not both or neither")
         self.dynamics = Dynamics(robot)
-        self.kinematics = Kinematics(robot)
+        self.kinematics = Kinematics(robot, self.dynamics.data)  # reads the pass of `torques`' update_terms
         self._h0 = [kinematic_function(robot, name, "controller.params.outputs") for name in p["outputs"]]
         if p["phase_function"]:
             self._theta = FUNCTIONS[p["phase_function"]](robot)
@@ -137,11 +139,12 @@ class HZDController(Controller):
     def virtual_constraints(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return self.outputs(q, v)[:2]
 
-    def outputs(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def outputs(self, q: np.ndarray, v: np.ndarray, terms: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                                                  np.ndarray]:
         """(y, dy/dt, J_y, drift) of the virtual constraints at a relabeled state: dy/dt = J_y v and
-        d2y/dt2 = J_y dv/dt + drift."""
+        d2y/dt2 = J_y dv/dt + drift; `terms`: the dynamics' `update_terms` ran at it."""
         k = self.kinematics
-        k.update(q, v)
+        k.update(q, v, terms)
         theta, G_theta, drift_theta = self._theta(k)
         h0 = [f(k) for f in self._h0]
         s = (theta - self.params["theta_plus"]) / self._span
@@ -153,13 +156,14 @@ class HZDController(Controller):
 
     # ------------------------------------------------------------------------ control
     def torques(self, x: ControlInput) -> np.ndarray:
-        y, dy, J_y, drift = self.outputs(x.q, x.v)
-        a0, A = self.dynamics.acceleration_map(x.q, x.v, self.robot.B, x.domain.constraints)
-        decoupling = J_y @ A  # L_g L_f h
-        if abs(np.linalg.det(decoupling)) < 1e-12:
-            raise ControllerError("HZD decoupling matrix L_g L_f h is singular")
+        self.dynamics.update_terms(x.q, x.v)
+        y, dy, J_y, drift = self.outputs(x.q, x.v, terms=True)
         eps, p = self.params["epsilon"], self.params
-        return np.linalg.solve(decoupling, -(J_y @ a0 + drift) - p["kp"] / eps**2 * y - p["kd"] / eps * dy)
+        try:
+            return self.dynamics.output_torques(self.robot.B, x.domain.constraints, J_y,
+                                                -drift - p["kp"] / eps**2 * y - p["kd"] / eps * dy)
+        except np.linalg.LinAlgError as exc:
+            raise ControllerError("HZD decoupling matrix L_g L_f h is singular") from exc
 
     def reset(self) -> None:
         self._correction[:] = 0.0

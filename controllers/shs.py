@@ -31,7 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from bipedsim.dynamics import Dynamics
-from bipedsim.dynamics.kinematics import heading_component
+from bipedsim.dynamics.kinematics import Kinematics, heading_component
 from bipedsim.errors import ControllerError, InputError, ModelError
 from bipedsim.model.constraints import FrameContact
 from bipedsim.schema import Field
@@ -60,6 +60,7 @@ class SHSController(Controller):
     def __init__(self, robot, params):
         super().__init__(robot, params)
         self.dynamics = Dynamics(robot)
+        self._coordinates = Kinematics(robot)  # the outputs' coordinates, the base's angles converted once per state
         self.reset()
         user = "controller 'shs'"
         try:  # a robot without these roles cannot take this controller: the scenario's controller.type is at fault
@@ -77,38 +78,42 @@ class SHSController(Controller):
         self.hip_point = frame("hip", robot.hip_frame_id)
         self._landing = robot.relabeling_domain.impact  # the footstrike's impact
 
-    def _positions(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """World positions of the hip, the swing foot and the stance foot (one kinematics pass)."""
+    def _positions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World positions of the hip, the swing foot and the stance foot, from the dynamics' last
+        `update_terms`."""
         data = self.dynamics.data
-        pin.framesForwardKinematics(self.robot.model, data, q)
-        return tuple(data.oMf[f.frame_id].translation.copy()
-                     for f in (self.hip_point, self._swing_foot, self._stance_foot))
+        return tuple(data.oMf[f.frame_id].translation for f in (self.hip_point, self._swing_foot, self._stance_foot))
 
     def virtual_constraints(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return self.outputs(q, v)[:2]
 
     def outputs(self, q: np.ndarray, v: np.ndarray):
-        """(y, dy/dt, J, drift) with dy/dt = J v and d2y/dt2 = J a + drift, for the six outputs."""
+        """(y, dy/dt, J, drift) with dy/dt = J v and d2y/dt2 = J a + drift, for the six outputs; leaves
+        the dynamics' `update_terms` at (q, v) for `torques`."""
+        self.dynamics.update_terms(q, v)
         p, nv = self.params, self.robot.nv
         J = np.zeros((6, nv))
         drift = np.zeros(6)
+        k = self._coordinates
+        k.update(q, v)
+        values = {}
         for row, c in ((0, self.torso_roll), (1, self.torso_pitch), (2, self.knee["left"]), (5, self.knee["right"])):
-            J[row], drift[row] = c.jacobian(q), c.drift(q, v)
-        posture = [self.torso_roll.value(q), self.torso_pitch.value(q) - p["pitch"], self.knee["left"].value(q)]
+            values[c.name], J[row], drift[row] = k.coordinate(c)
+        posture = [values[self.torso_roll.name], values[self.torso_pitch.name] - p["pitch"], values[self.knee["left"].name]]
         if p["swing"] == "scissor":
             # Absolute leg angles (torso angle + hip angle) mirrored about the vertical (eq. 50).
             y = [0.0, 0.0]
             for row, (hip, torso) in enumerate(((self.hip_pitch, self.torso_pitch), (self.hip_roll, self.torso_roll))):
-                parts = (hip["left"], hip["right"], torso)
-                J[3 + row] = sum(w * c.jacobian(q) for w, c in zip((1.0, 1.0, 2.0), parts))
-                drift[3 + row] = sum(w * c.drift(q, v) for w, c in zip((1.0, 1.0, 2.0), parts))
-                y[row] = hip["left"].value(q) + hip["right"].value(q) + 2 * torso.value(q)
-            return np.array(posture + y + [self.knee["right"].value(q)]), J @ v, J, drift
+                parts = [k.coordinate(c) for c in (hip["left"], hip["right"], torso)]
+                J[3 + row] = sum(w * part[1] for w, part in zip((1.0, 1.0, 2.0), parts))
+                drift[3 + row] = sum(w * part[2] for w, part in zip((1.0, 1.0, 2.0), parts))
+                y[row] = parts[0][0] + parts[1][0] + 2 * parts[2][0]
+            return np.array(posture + y + [values[self.knee["right"].name]]), J @ v, J, drift
         # Hip minus swing foot and hip minus stance foot, horizontal, in the pelvis heading frame.
         frames = (self.hip_point, self._swing_foot, self._stance_foot)
-        J_points, drift_points = self.dynamics.jacobian_and_drift(q, v, frames)
-        positions = self._positions(q)
-        pairs = [self._in_heading_frame(q, v, positions[0] - positions[i], J_points[:2] - J_points[2 * i:2 * i + 2],
+        J_points, drift_points = self.dynamics.held_rows(frames)
+        positions = self._positions()
+        pairs = [self._in_heading_frame(v, positions[0] - positions[i], J_points[:2] - J_points[2 * i:2 * i + 2],
                                         drift_points[:2] - drift_points[2 * i:2 * i + 2]) for i in (1, 2)]
         (swing_offset, J[3:5], drift[3:5]), (stance_offset, J_stance, drift_stance) = pairs
         # q6^d depends on q through the step progress s: its derivatives enter the swing-knee row, so
@@ -118,16 +123,17 @@ class SHSController(Controller):
         J[5] -= slope * ds_dq
         drift[5] += -slope * ds_drift - curvature * (ds_dq @ v) ** 2
         y = np.array(posture + [swing_offset[0] + self.x0, swing_offset[1] - self.params["y0"],
-                                self.knee["right"].value(q) - knee_target])
+                                values[self.knee["right"].name] - knee_target])
         return y, J @ v, J, drift
 
-    def _in_heading_frame(self, q, v, offset, J_offset, drift_offset):
+    def _in_heading_frame(self, v, offset, J_offset, drift_offset):
         """A world-horizontal vector p (with dp/dt = J v, d2p/dt2 = J a + drift) in the pelvis heading
         frame, forward and lateral (`heading_component`), with its Jacobian and drift: the outputs do
         not change when the walker turns about the vertical (in world axes MuJoCo's pelvis turned
         1.5 rad in 120 steps)."""
-        vector = (offset, np.vstack([J_offset, np.zeros(self.robot.nv)]), np.append(drift_offset, 0.0))
-        rows = [heading_component(axis, self.heading, q, v, vector) for axis in ("forward", "lateral")]
+        vector = (offset, J_offset, drift_offset)
+        heading = self._coordinates.coordinate(self.heading)
+        rows = [heading_component(axis, heading, v, vector) for axis in ("forward", "lateral")]
         return tuple(np.array([row[i] for row in rows]) for i in range(3))
 
     def _knee_target(self, progress: float) -> tuple[float, float, float]:
@@ -156,10 +162,8 @@ class SHSController(Controller):
             # at -k keeps the swing foot's start after the impact gentle (a pole at -2 omega asked
             # the hips for 250 N m there).
             target[3:5] = -(k**2) * y[3:5] - 2.0 * k * dy[3:5]
-        a0, A = self.dynamics.acceleration_map(x.q, x.v, self.robot.B, x.domain.constraints)
-        decoupling = J @ A
-        try:
-            return np.linalg.solve(decoupling, target - J @ a0 - drift)
+        try:  # `outputs` left the dynamics' terms at this state
+            return self.dynamics.output_torques(self.robot.B, x.domain.constraints, J, target - drift)
         except np.linalg.LinAlgError as exc:
             raise ControllerError("SHS controller: singular decoupling matrix") from exc
 

@@ -72,13 +72,13 @@ def _fell_at(summary: dict, x) -> None:
 
 
 def test_a_singular_decoupling_matrix_ends_the_run_as_a_fall(tmp_path, monkeypatch):
-    def singular(self, x, torques):  # the decoupling matrix J A with A = 0
-        a0, A = self.dynamics.acceleration_map(x.q, x.v, self.robot.B, x.domain.constraints)
-        self.dynamics.acceleration_map = lambda *args: (a0, np.zeros_like(A))
+    def singular(self, x, torques):  # outputs with a zero Jacobian: the decoupling matrix J A is zero
+        y, dy, J, drift = self.outputs(x.q, x.v)
+        self.outputs = lambda q, v: (y, dy, np.zeros_like(J), drift)
         try:
             return torques(self, x)
         finally:
-            del self.dynamics.acceleration_map
+            del self.outputs
 
     struck = _inject(monkeypatch, SHSController, singular, tick=1200)  # 2 kHz: step 1
     status, summary = _run(tmp_path, monkeypatch, "atrias8-shs", steps=3)

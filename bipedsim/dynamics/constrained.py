@@ -142,13 +142,55 @@ class Dynamics:
         Returns:
             (a0, A): drift acceleration (nv,) and input map (nv, nu).
         """
-        pin.computeAllTerms(self.model, self.data, q, v)
-        M, h = self._symmetric_mass_matrix(), self.data.nle
+        self.update_terms(q, v)
         J, drift = self._held(constraints, with_drift=True)
-        rhs = np.zeros((M.shape[0] + J.shape[0], 1 + B.shape[1]))
-        rhs[: M.shape[0], 0], rhs[M.shape[0]:, 0], rhs[: M.shape[0], 1:] = -h, -drift, B
-        solution = _solve_kkt(M, J, rhs)
-        return solution[: self.model.nv, 0], solution[: self.model.nv, 1:]
+        n = self.model.nv
+        rhs = np.zeros((n + J.shape[0], 1 + B.shape[1]))
+        rhs[:n, 0], rhs[n:, 0], rhs[:n, 1:] = -self.data.nle, -drift, B
+        solution = np.linalg.solve(self._kkt_matrix(J), rhs)
+        return solution[:n, 0], solution[:n, 1:]
+
+    def update_terms(self, q: np.ndarray, v: np.ndarray) -> None:
+        """One Pinocchio pass at (q, v) (`computeAllTerms`, then the frame placements): M, h, the joint
+        Jacobians, the accelerations at zero joint acceleration, the centre of mass and its Jacobian,
+        for `output_torques` and for a `Kinematics` that shares this data."""
+        pin.computeAllTerms(self.model, self.data, q, v)
+        pin.updateFramePlacements(self.model, self.data)
+
+    def held_rows(self, constraints: tuple[Constraint, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """Stacked J and J_dot v of constraints (or of frames' held rows) from the last `update_terms`."""
+        return self._held(constraints, with_drift=True)
+
+    def output_torques(self, B: np.ndarray, constraints: tuple[Constraint, ...], J_y: np.ndarray,
+                       target: np.ndarray) -> np.ndarray:
+        """Input-output linearization under constraints (tutorial eq. 57): the torques u for which
+        outputs with dy/dt = J_y v get J_y dv/dt = target, from the terms of the last `update_terms`,
+        in one solve of the KKT system extended by the outputs' rows,
+
+            [M    -J'  -B] [a     ]   [-h      ]
+            [J     0    0] [lambda] = [-J_dot v]
+            [J_y   0    0] [u     ]   [target  ],
+
+        which is singular exactly when the decoupling matrix J_y A (L_g L_f h) is.
+
+        Raises:
+            numpy.linalg.LinAlgError: the system is singular.
+        """
+        J, drift = self._held(constraints, with_drift=True)
+        n, m = self.model.nv, J.shape[0]
+        rhs = np.concatenate([-self.data.nle, -drift, target])
+        return np.linalg.solve(self._kkt_matrix(J, B, J_y), rhs)[n + m:]
+
+    def _kkt_matrix(self, J: np.ndarray, B: np.ndarray | None = None, J_y: np.ndarray | None = None) -> np.ndarray:
+        """[[M, -J', -B], [J, 0, 0], [J_y, 0, 0]] from the last `update_terms` (without B and J_y:
+        the KKT matrix of the constraints alone)."""
+        n, m, nu = self.model.nv, J.shape[0], 0 if B is None else B.shape[1]
+        K = np.zeros((n + m + nu, n + m + nu))
+        K[:n, :n] = self._symmetric_mass_matrix()
+        K[:n, n:n + m], K[n:n + m, :n] = -J.T, J
+        if B is not None:
+            K[:n, n + m:], K[n + m:, :n] = -B, J_y
+        return K
 
     def impact(self, q, v_minus, constraints: tuple[Constraint, ...]):
         """Rigid, plastic impact onto the constraints (tutorial eq. 45).
@@ -233,10 +275,3 @@ def _rolling(normal: np.ndarray, radius: float) -> np.ndarray:
     T = np.eye(6)
     T[:3, 3:] = radius * pin.skew(normal)
     return T
-
-
-def _solve_kkt(M: np.ndarray, J: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    n, m = M.shape[0], J.shape[0]
-    K = np.zeros((n + m, n + m))
-    K[:n, :n], K[:n, n:], K[n:, :n] = M, -J.T, J
-    return np.linalg.solve(K, rhs)

@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from bipedsim.errors import InputError, ModelError
-from bipedsim.model.coordinates import Coordinate
+from bipedsim.model.coordinates import BASE_ANGLES, Coordinate, orientation_terms
 from bipedsim.model.robot import Robot
 
 KinematicValue = tuple[float, np.ndarray, float]
@@ -33,26 +33,51 @@ Vector = tuple[np.ndarray, np.ndarray, np.ndarray]
 class Kinematics:
     """Positions, Jacobians and drifts of one relabeled state: `update` sets the state, and the
     Pinocchio passes run once, on the first `point` or `com` asked of it (outputs that are coordinates
-    alone need none)."""
+    alone need none).
 
-    def __init__(self, robot: Robot):
+    Args:
+        robot: the robot.
+        data: Pinocchio data to share with a `Dynamics` (its `.data`): a caller that has run that
+            `Dynamics.update_terms` at the state says so (`update(q, v, terms=True)`) and the points
+            are read from its pass instead of computed again (a controller's hot path).
+    """
+
+    def __init__(self, robot: Robot, data: pin.Data | None = None):
         self.robot, self.model = robot, robot.model
-        self.data = robot.model.createData()
+        self.data = robot.model.createData() if data is None else data
         self._zero = np.zeros(robot.nv)
         self.heading = robot.roles.get("heading")  # the heading frame's functions require it
         self.q, self.v = np.zeros(robot.nq), self._zero
         self._computed = False
+        self._com: Vector | None = None
+        self._coordinates: dict[str, KinematicValue] = {}
+        self._orientations: dict[int, tuple] = {}  # per free flyer (its q index): `orientation_terms`
 
-    def update(self, q: np.ndarray, v: np.ndarray) -> None:
-        self.q, self.v, self._computed = q, v, False
+    def update(self, q: np.ndarray, v: np.ndarray, terms: bool = False) -> None:
+        """Set the state; `terms`: the shared data holds `Dynamics.update_terms` at it."""
+        self.q, self.v, self._computed, self._com = q, v, terms, None
+        self._coordinates.clear()
+        self._orientations.clear()
+
+    def coordinate(self, c: Coordinate) -> KinematicValue:
+        """A coordinate's (value, gradient, drift) at this state, evaluated once per state (the
+        heading enters every heading-frame component)."""
+        value = self._coordinates.get(c.name)
+        if value is None:
+            orientation = None
+            if c.kind in BASE_ANGLES:  # the base's three angles share one conversion
+                orientation = self._orientations.get(c.q_index)
+                if orientation is None:
+                    orientation = self._orientations[c.q_index] = orientation_terms(self.q, self.v, c.q_index, c.v_index)
+            value = self._coordinates[c.name] = c.evaluate(self.q, self.v, orientation)
+        return value
 
     def _compute(self) -> None:
+        """Joint Jacobians, frame placements and the accelerations at zero joint acceleration."""
         model, data, q, v = self.model, self.data, self.q, self.v
-        self.J_com = pin.jacobianCenterOfMass(model, data, q).copy()
         pin.computeJointJacobians(model, data, q)
         pin.forwardKinematics(model, data, q, v, self._zero)
         pin.updateFramePlacements(model, data)
-        pin.centerOfMass(model, data, q, v, self._zero)
         self._computed = True
 
     def point(self, frame_id: int) -> Vector:
@@ -65,31 +90,42 @@ class Kinematics:
         return data.oMf[frame_id].translation.copy(), J, np.array(drift)
 
     def com(self) -> Vector:
-        """The centre of mass, world axes."""
-        if not self._computed:
-            self._compute()
-        return self.data.com[0].copy(), self.J_com, self.data.acom[0].copy()
+        """The centre of mass, world axes (its passes repeat the kinematics at this state: the
+        points stay valid)."""
+        if self._com is None:
+            model, data, q = self.model, self.data, self.q
+            J_com = pin.jacobianCenterOfMass(model, data, q).copy()
+            pin.centerOfMass(model, data, q, self.v, self._zero)
+            self._com = data.com[0].copy(), J_com, data.acom[0].copy()
+        return self._com
 
     def along(self, axis: str, vector: Vector) -> KinematicValue:
         """`heading_component` of a vector at this state."""
-        return heading_component(axis, self.heading, self.q, self.v, vector)
+        if axis == "vertical":
+            return heading_component(axis, None, self.v, vector)
+        return heading_component(axis, self.coordinate(self.heading), self.v, vector)
 
 
-def heading_component(axis: str, heading: Coordinate, q: np.ndarray, v: np.ndarray, vector: Vector) -> KinematicValue:
+def heading_component(axis: str, heading: KinematicValue | None, v: np.ndarray, vector: Vector) -> KinematicValue:
     """The component of a world vector d on the heading frame's 'forward', 'lateral' or 'vertical' axis,
-    u(psi) . d, with psi the `heading` coordinate: the rate and drift carry the heading's own rate and
-    drift (du/dpsi = u', d2u/dpsi2 = -u), so the value does not change when the walker turns."""
+    u(psi) . d, with psi the heading coordinate, given as its (value, gradient, drift) (`Coordinate.
+    evaluate`; None for 'vertical'): the rate and drift carry the heading's own rate and drift
+    (du/dpsi = u', d2u/dpsi2 = -u), so the value does not change when the walker turns. The forward
+    and lateral components read only the vector's x and y rows (a horizontal vector may have no z)."""
     d, J, drift = vector
     if axis == "vertical":
         return float(d[2]), J[2].copy(), float(drift[2])
-    psi, psi_dot = heading.value(q), heading.rate(q, v)
+    psi, heading_gradient, heading_drift = heading
+    psi_dot = float(heading_gradient @ v)
     c, s = math.cos(psi), math.sin(psi)
-    u, du = ((np.array([c, s, 0.0]), np.array([-s, c, 0.0])) if axis == "forward" else
-             (np.array([-s, c, 0.0]), np.array([-c, -s, 0.0])))
-    turn = du @ d
-    gradient = u @ J + turn * heading.jacobian(q)
-    rate_drift = u @ drift + 2.0 * psi_dot * (du @ (J @ v)) - psi_dot**2 * (u @ d) + turn * heading.drift(q, v)
-    return float(u @ d), gradient, float(rate_drift)
+    (ux, uy), (dux, duy) = ((c, s), (-s, c)) if axis == "forward" else ((-s, c), (-c, -s))  # u and du/dpsi, z = 0
+    dx, dy = float(d[0]), float(d[1])
+    along, turn = ux * dx + uy * dy, dux * dx + duy * dy
+    Jv_x, Jv_y = J[:2] @ v
+    gradient = ux * J[0] + uy * J[1] + turn * heading_gradient
+    rate_drift = (ux * drift[0] + uy * drift[1] + 2.0 * psi_dot * (dux * Jv_x + duy * Jv_y) - psi_dot**2 * along
+                  + turn * heading_drift)
+    return along, gradient, float(rate_drift)
 
 
 def difference(a: Vector, b: Vector) -> Vector:
@@ -102,8 +138,8 @@ def angle(numerator: KinematicValue, denominator: KinematicValue, v: np.ndarray)
     a, ga, da = numerator
     b, gb, db = denominator
     r2 = a * a + b * b
-    a_dot, b_dot = ga @ v, gb @ v
-    gradient = (b * ga - a * gb) / r2
+    a_dot, b_dot = float(ga @ v), float(gb @ v)
+    gradient = (b / r2) * ga - (a / r2) * gb
     rate = (b * a_dot - a * b_dot) / r2
     return math.atan2(a, b), gradient, (b * da - a * db) / r2 - 2 * rate * (a * a_dot + b * b_dot) / r2
 
@@ -169,7 +205,7 @@ FUNCTIONS: dict[str, Callable[[Robot], KinematicFunction]] = {
 def coordinate_function(coordinate: Coordinate) -> KinematicFunction:
     """A joint or floating-base coordinate (`bipedsim.model.coordinates`) as a kinematic function."""
     def evaluate(k: Kinematics) -> KinematicValue:
-        return coordinate.value(k.q), coordinate.jacobian(k.q), coordinate.drift(k.q, k.v)
+        return k.coordinate(coordinate)
     return evaluate
 
 

@@ -14,6 +14,7 @@ free-flyer v = (v_B, omega_B) in the base frame.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,6 +24,8 @@ JOINT = "joint"
 BASE_COORDINATES = {"base.roll": "roll", "base.pitch": "pitch", "base.yaw": "yaw", "base.height": "height"}
 """Names of the floating base's coordinates, by the kind they have."""
 _AXIS = {"roll": 0, "pitch": 1, "yaw": 2}
+BASE_ANGLES = tuple(_AXIS)
+"""The kinds of the base's orientation angles."""
 _LOCAL = pin.ReferenceFrame.LOCAL
 
 
@@ -66,15 +69,7 @@ class Coordinate:
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """J(q) (nv,): rate = J v."""
-        J = np.zeros(self.nv)
-        iv = self.v_index
-        if self.kind == JOINT:
-            J[iv] = 1.0
-        elif self.kind == "height":
-            J[iv:iv + 3] = pin.Quaternion(q[self.q_index + 3:self.q_index + 7]).toRotationMatrix()[2]
-        else:
-            J[iv + 3:iv + 6] = self._euler_rates(q)[_AXIS[self.kind]]
-        return J
+        return self.evaluate(q, None)[1]
 
     def rate(self, q: np.ndarray, v: np.ndarray) -> float:
         if self.kind == JOINT:
@@ -83,23 +78,42 @@ class Coordinate:
 
     def drift(self, q: np.ndarray, v: np.ndarray) -> float:
         """d(rate)/dt at zero acceleration: dJ/dt v."""
+        return self.evaluate(q, v)[2]
+
+    def evaluate(self, q: np.ndarray, v: np.ndarray | None,
+                 orientation: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> tuple[float, np.ndarray, float]:
+        """(value, J, drift) at once (a controller's hot path); without v, the drift is NaN. For a
+        base angle, `orientation` may give the base's `orientation_terms` at (q, v), shared by its
+        three angles."""
         iq, iv = self.q_index, self.v_index
+        J = np.zeros(self.nv)
         if self.kind == JOINT:
-            return 0.0
+            J[iv] = 1.0
+            return float(q[iq]), J, 0.0
         if self.kind == "height":  # d/dt (R v_B) = R (omega x v_B) + R dv_B/dt
             R = pin.Quaternion(q[iq + 3:iq + 7]).toRotationMatrix()
-            return float(R[2] @ np.cross(v[iv + 3:iv + 6], v[iv:iv + 3]))
-        # omega = E(rpy) rpy_dot, so rpy_ddot = E^-1 (omega_dot - dE/dt rpy_dot).
-        rpy = base_rpy(q, iq)
-        E_inverse = self._euler_rates(q, rpy)
-        rpy_dot = E_inverse @ v[iv + 3:iv + 6]
-        E_dot = pin.rpy.computeRpyJacobianTimeDerivative(rpy, rpy_dot, _LOCAL)
-        return float(-(E_inverse @ E_dot @ rpy_dot)[_AXIS[self.kind]])
+            J[iv:iv + 3] = R[2]
+            drift = math.nan if v is None else float(R[2] @ np.cross(v[iv + 3:iv + 6], v[iv:iv + 3]))
+            return float(q[iq + 2]), J, drift
+        axis = _AXIS[self.kind]
+        rpy, E_inverse, rpy_drift = orientation or orientation_terms(q, v, iq, iv)
+        J[iv + 3:iv + 6] = E_inverse[axis]
+        return float(rpy[axis]), J, math.nan if rpy_drift is None else float(rpy_drift[axis])
 
-    def _euler_rates(self, q: np.ndarray, rpy: np.ndarray | None = None) -> np.ndarray:
-        """E^-1: body angular velocity to Euler rates."""
-        rpy = base_rpy(q, self.q_index) if rpy is None else rpy
-        return pin.rpy.computeRpyJacobianInverse(rpy, _LOCAL)
+
+def orientation_terms(q: np.ndarray, v: np.ndarray | None, iq: int,
+                      iv: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """(rpy, E^-1, rpy drift) of the free flyer whose configuration starts at q[iq] and velocity at
+    v[iv]: its Z-Y-X Euler angles, the map E^-1 from its body angular velocity to their rates, and
+    their second derivative at zero acceleration (None without v): omega = E(rpy) rpy_dot, so
+    rpy_ddot = E^-1 (omega_dot - dE/dt rpy_dot)."""
+    rpy = base_rpy(q, iq)
+    E_inverse = pin.rpy.computeRpyJacobianInverse(rpy, _LOCAL)
+    if v is None:
+        return rpy, E_inverse, None
+    rpy_dot = E_inverse @ v[iv + 3:iv + 6]
+    E_dot = pin.rpy.computeRpyJacobianTimeDerivative(rpy, rpy_dot, _LOCAL)
+    return rpy, E_inverse, -(E_inverse @ E_dot @ rpy_dot)
 
 
 def set_values(q: np.ndarray, coordinates: list[Coordinate] | tuple[Coordinate, ...], values) -> None:

@@ -88,7 +88,7 @@ from bipedsim.engines.mujoco.records import (
     Trajectory,
 )
 from bipedsim.engines.mujoco.disturbances import Disturbances
-from bipedsim.engines.mujoco.scene import compile_scene, control_substeps
+from bipedsim.engines.mujoco.scene import CLEARANCE_SENSOR, compile_scene, control_substeps
 from bipedsim.errors import Fall, ModelError
 from bipedsim.model.domains import LEGS, Domain, other_leg
 from bipedsim.model.robot import Robot
@@ -175,6 +175,7 @@ class Simulation:
                              "loop measures their depth from the terrain's height under their lowest points)")
         self._contact_flags = [(int(self.model.geom_contype[g]), int(self.model.geom_conaffinity[g]))
                                for g in self.ids.geom]
+        self._clearance = None if self._terrain is not None else {leg: self._clearance_slice(leg) for leg in LEGS}
         self._fromto = np.zeros(6)
         self._scratch = mujoco.MjData(self.model)  # kinematics of extrapolated states
         self._state_spec = int(mujoco.mjtState.mjSTATE_INTEGRATION)
@@ -428,7 +429,7 @@ class Simulation:
                 d.xfrc_applied[self._push_body, :3] = 0.0
                 push_from = push_until = math.inf
             # The swing contact points' heights above the floor at t (kinematics of mj_step1).
-            heights = self._heights(d, swing_points) if role in ("swing", "armed") else None
+            heights = self._swing_heights(d, swing) if role in ("swing", "armed") else None
             # Landing soon: armed, low (above the floor itself: the stance foot sinks into the soft
             # floor) and coming down. Then every MuJoCo step is checked for alignment, until the landing
             # has its onset: a landing is aligned once. Not again after its aligned step, nor at a
@@ -498,7 +499,7 @@ class Simulation:
                         self._enable_contact(swing, False)
                     step.double_support = t - step.start_time
                 new_events = []
-                if (found != found_before).any():
+                if found.tobytes() != found_before.tobytes():  # cheaper than any() of an elementwise != (every tick)
                     new_events = self._contact_events(found, found_before, previous, t, qpos, qvel, stance, role,
                                                       len(records), step)
                     events += new_events
@@ -542,7 +543,7 @@ class Simulation:
                 if heights is not None and not struck:
                     step.swing_heights.append(heights)
                 if role == "swing" and (site_xpos[sites[landing]] - site_xpos[sites[foot_of[stance]]]) @ forward > 0:
-                    heights = self._heights(d, swing_points) if heights is None else heights
+                    heights = self._swing_heights(d, swing) if heights is None else heights
                     if heights[landing_slot[swing]] > 0:
                         role = "armed"
                         if exempt:
@@ -578,9 +579,22 @@ class Simulation:
             return -math.inf
         return self.ground.height(p_W)
 
-    def _heights(self, d: mujoco.MjData, points: np.ndarray) -> np.ndarray:
-        """Heights above the floor of contact points' collision geoms (their distance to it), m."""
-        return np.array([-self._geom_depth(d, int(self.ids.geom[i])) for i in points])
+    def _clearance_slice(self, leg: str) -> slice:
+        """Where sensordata holds the distances from the floor to a leg's contact geoms
+        (`scene.CLEARANCE_SENSOR`), in the order of its contact points."""
+        names = [f"{CLEARANCE_SENSOR}_{mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, int(self.ids.geom[i]))}"
+                 for i in self._leg_points[leg]]
+        adr = [int(self.model.sensor_adr[mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SENSOR, n)]) for n in names]
+        if adr != list(range(adr[0], adr[0] + len(adr))):
+            raise ModelError(f"{self.robot.source.path}: the clearance sensors of the {leg} leg are not consecutive")
+        return slice(adr[0], adr[0] + len(adr))
+
+    def _swing_heights(self, d: mujoco.MjData, leg: str) -> np.ndarray:
+        """Heights above the floor of a leg's contact geoms (their distance to it), m, for the
+        kinematics of the last `mj_step1`: the clearance sensors', or on a terrain `_geom_depth`'s."""
+        if self._clearance is not None:
+            return d.sensordata[self._clearance[leg]].copy()
+        return np.array([-self._geom_depth(d, int(self.ids.geom[i])) for i in self._leg_points[leg]])
 
     # ------------------------------------------------------------------------- events
     def _name(self, i: int) -> str:

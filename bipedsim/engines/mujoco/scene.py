@@ -21,6 +21,10 @@ TERRAIN_HFIELD_BASE = 0.1
 """Depth of the terrain's heightfield below its lowest point, m."""
 TERRAIN_HIDDEN_GROUP = 5
 """Geom group of the floor plane on a terrain: one MuJoCo's viewer does not show by default."""
+CLEARANCE_SENSOR = "clearance"
+"""Prefix of the names of the distance sensors from the floor to each contact geom (flat ground)."""
+CLEARANCE_CUTOFF = 1.0
+"""Distance (m) at which those sensors saturate."""
 
 
 def apply_ground(spec: mujoco.MjSpec, ground: Ground, source: str) -> None:
@@ -78,10 +82,25 @@ def compile_scene(robot: Robot, ground: Ground, timestep: float | None = None,
         actuation.apply(spec)
     if timestep:
         spec.option.timestep = timestep
+    if ground.terrain is None:
+        _add_clearance_sensors(spec, robot)
     model = spec.compile()
     if model.nq != robot.mj_model.nq or model.nv != robot.nv:
         raise ModelError(f"{robot.source.path}: the scene adds degrees of freedom to the robot")
     return model
+
+
+def _add_clearance_sensors(spec: mujoco.MjSpec, robot: Robot) -> None:
+    """One distance sensor from the floor to each contact point's collision geom, named
+    CLEARANCE_SENSOR_<geom>: MuJoCo computes the swing foot's height above the floor with the
+    position-stage sensors of every step, and the loop reads all of them as one slice. (A terrain's
+    heightfield is beyond `mj_geomDistance`: the loop measures it itself.)"""
+    indices = robot.mujoco_indices(robot.mj_model)
+    for geom in indices.geom:
+        name = mujoco.mj_id2name(robot.mj_model, mujoco.mjtObj.mjOBJ_GEOM, int(geom))
+        spec.add_sensor(name=f"{CLEARANCE_SENSOR}_{name}", type=mujoco.mjtSensor.mjSENS_GEOMDIST,
+                        objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=FLOOR_GEOM,
+                        reftype=mujoco.mjtObj.mjOBJ_GEOM, refname=name, cutoff=CLEARANCE_CUTOFF)
 
 
 def control_substeps(control_period: float, timestep: float, key: str = "sim.control_period_s") -> int:
