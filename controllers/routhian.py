@@ -95,6 +95,7 @@ class RouthianController(Controller):
         self._roll_q = roll_q
         self.roll = int(np.flatnonzero(self.independent == roll_v)[0])  # phi's place in zeta
         self.shape = np.setdiff1d(np.arange(len(self.independent)), [self.roll])  # theta's places
+        self._shape_block = np.ix_(self.shape, self.shape)
         self._sagittal_joint = _joint_of_velocity(robot.model, roll_v)
         # Full actuation in single support: the actuators set every minimal coordinate's acceleration
         # and the swing foot's tilt.
@@ -155,13 +156,15 @@ class RouthianController(Controller):
         db = dc / D_phi - np.outer(dD_phi, c) / D_phi**2  # db[k] = d b / d theta_k
         # D_alpha and its derivatives: M_r plus the kinetic shaping D_phitheta' D_phi^-1 D_phitheta.
         D_alpha, dD_alpha = M_r.copy(), dM.copy()
-        D_alpha[np.ix_(s, s)] += np.outer(c, c) / D_phi
-        for k in range(len(s)):
-            dD_alpha[k][np.ix_(s, s)] += ((np.outer(dc[k], c) + np.outer(c, dc[k])) / D_phi
-                                          - np.outer(c, c) * dD_phi[k] / D_phi**2)
+        cc = np.outer(c, c)
+        D_alpha[self._shape_block] += cc / D_phi
+        dc_c = dc[:, :, None] * c  # (k, i, j): dc[k, i] c[j]
+        dD_alpha[(slice(None), *self._shape_block)] += ((dc_c + dc_c.transpose(0, 2, 1)) / D_phi
+                                                       - cc * (dD_phi / D_phi**2)[:, None, None])
         # Kinetic terms: D_dot zeta_dot - 1/2 d/dzeta (zeta_dot' D zeta_dot); D depends on theta only.
-        forces = np.tensordot(theta_dot, dD_alpha, axes=1) @ zeta_dot
-        forces[s] -= 0.5 * np.array([zeta_dot @ dD_alpha[k] @ zeta_dot for k in range(len(s))])
+        dD_zeta = dD_alpha @ zeta_dot  # (k, n): dD_alpha/dtheta_k zeta_dot
+        forces = theta_dot @ dD_zeta
+        forces[s] -= 0.5 * (dD_zeta @ zeta_dot)
         # -EL(W), EL(W) = d/dt dW/dzeta_dot - dW/dzeta for W = -alpha phi b' theta_dot (db_matrix[i, k] = db_i/dtheta_k).
         db_matrix = db.T
         forces[r] -= alpha * b @ theta_dot
@@ -183,21 +186,22 @@ class RouthianController(Controller):
         J_tilt = self.dynamics.constraint_jacobian(q, self.swing_tilt)
         return np.vstack([A[self.independent], J_tilt @ A])
 
-    def swing_tilt_acceleration(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def swing_tilt_acceleration(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(J, J_dot v, target) of the swing foot's angular acceleration about the ground's forward and
-        lateral axes: the target levels the foot (its z axis turned toward the ground normal) with
-        critical damping."""
-        J, drift = self.dynamics.jacobian_and_drift(q, v, self.swing_tilt)
+        lateral axes, at the state of the dynamics' last `update_terms` (velocity v): the target levels
+        the foot (its z axis turned toward the ground normal) with critical damping."""
+        J, drift = self.dynamics.held_rows(self.swing_tilt)
         R = self.dynamics.data.oMf[self.swing_tilt[0].frame_id].rotation
-        tilt = (self.R_WG.T @ np.cross(R[:, 2], self.R_WG[:, 2]))[:2]  # the rotation that would level the foot
+        (ax, ay, az), (bx, by, bz) = R[:, 2], self.R_WG[:, 2]  # z x n, the rotation that would level the foot
+        tilt = (self.R_WG.T @ np.array([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx]))[:2]
         omega = J @ v
         w = self.params["level_rate"]
         return J, drift, w**2 * tilt - 2.0 * w * omega
 
     def torques(self, x: ControlInput) -> np.ndarray:
         robot, idx = self.robot, self.independent
-        a0, A = self.dynamics.acceleration_map(x.q, x.v, robot.B, x.domain.constraints)
-        J_tilt, drift, tilt_target = self.swing_tilt_acceleration(x.q, x.v)
+        a0, A = self.dynamics.acceleration_map(x.q, x.v, robot.B, x.domain.constraints)  # its terms: the tilt's
+        J_tilt, drift, tilt_target = self.swing_tilt_acceleration(x.v)
         drive = np.vstack([A[idx], J_tilt @ A])
         target = np.concatenate([self.shaped_acceleration(x.q, x.v, x.domain.constraints) - a0[idx],
                                  tilt_target - J_tilt @ a0 - drift])

@@ -99,9 +99,11 @@ def test_on_a_slope_the_swing_foot_is_levelled_with_the_ground(walker3d):
     q[swing.ankle_q] += [0.05, -0.03]  # the swing foot tilted and tilting
     v[swing.ankle_v] += [0.5, 0.2]
     q_tilted, v_tilted = robot.rotated(q, v, Ground(np.radians(2.0), 1.0).axes)
-    target = level.swing_tilt_acceleration(q, v)[2]
+    level.dynamics.update_terms(q, v)
+    target = level.swing_tilt_acceleration(v)[2]
     assert np.abs(target).max() > 1.0  # the foot turns: its levelling acts
-    np.testing.assert_allclose(tilted.swing_tilt_acceleration(q_tilted, v_tilted)[2], target, atol=1e-9)
+    tilted.dynamics.update_terms(q_tilted, v_tilted)
+    np.testing.assert_allclose(tilted.swing_tilt_acceleration(v_tilted)[2], target, atol=1e-9)
 
 
 @pytest.fixture(scope="module")

@@ -37,6 +37,7 @@ class Dynamics:
         self.mass = robot.mass
         self._lower = np.tril_indices(self.model.nv, -1)
         self._ground_selections: dict[tuple[int, ...], np.ndarray] = {}
+        self._dependent: dict[bytes, np.ndarray] = {}  # velocity_basis: the components the held rows fix
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         pin.crba(self.model, self.data, q)
@@ -113,11 +114,15 @@ class Dynamics:
         v[independent] = zeta, for k independent components that with the held rows span every
         direction (minimal coordinates of the constrained robot; its inertia is N' M N)."""
         J = self.constraint_jacobian(q, constraints)
-        k = len(independent)
-        S = np.zeros((k, self.model.nv))
-        S[np.arange(k), independent] = 1.0
-        rhs = np.vstack([np.eye(k), np.zeros((J.shape[0], k))])
-        return np.linalg.solve(np.vstack([S, J]), rhs)
+        key = independent.tobytes()
+        if key not in self._dependent:
+            self._dependent[key] = np.setdiff1d(np.arange(self.model.nv), independent)
+        dependent, k = self._dependent[key], len(independent)
+        # J_dep v_dep + J_ind zeta = 0: the held rows fix the other components (J_dep is square).
+        N = np.zeros((self.model.nv, k))
+        N[independent, np.arange(k)] = 1.0
+        N[dependent] = -np.linalg.solve(J[:, dependent], J[:, independent])
+        return N
 
     def constrained_acceleration(self, q, v, tau, constraints: tuple[Constraint, ...]):
         """Acceleration and constraint multipliers (tutorial eqs. 14-18 and 22).

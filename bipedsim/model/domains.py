@@ -69,7 +69,10 @@ DOMAIN_SCHEMA = {
 
 def other_leg(leg: str) -> str:
     """'right' for 'left' and 'left' for 'right'."""
-    return LEGS[1 - LEGS.index(leg)]
+    return _OTHER_LEG[leg]
+
+
+_OTHER_LEG = {"left": "right", "right": "left"}
 
 
 @dataclass(frozen=True)

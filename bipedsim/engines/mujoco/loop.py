@@ -122,6 +122,14 @@ _CORNERS = {int(mujoco.mjtGeom.mjGEOM_SPHERE): None,
 _WARNINGS = [w.name for w in mujoco.mjtWarning.__members__.values() if w.name != "mjNWARNING"]
 
 
+def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
+    """Evenly spaced indices as the slice that selects them (a view of the array it indexes), else
+    the indices themselves."""
+    if len(indices) > 1 and (np.diff(indices) == indices[1] - indices[0]).all() and indices[1] > indices[0]:
+        return slice(int(indices[0]), int(indices[-1]) + 1, int(indices[1] - indices[0]))
+    return indices
+
+
 def _not_interrupted() -> None:
     """A run nobody interrupts (`Simulation.run`'s default)."""
 
@@ -167,7 +175,7 @@ class Simulation:
         self.observer = None if disturbances.sensing is None else disturbances.sensing.observer(self.model)
         self._points = self.ids.contact_points
         self._leg_points = {leg: self.ids.of_leg(leg) for leg in LEGS}
-        self._found_adr = self.ids.sensor_adr
+        self._found_adr = _as_slice(self.ids.sensor_adr)  # a view, not a copy, when the sensors are evenly spaced
         self._floor = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM)
         self._terrain = ground.terrain
         if self._terrain is not None and any(self.model.geom_type[g] not in _CORNERS for g in self.ids.geom):
@@ -358,7 +366,8 @@ class Simulation:
         landing_of = {leg: self._point_index(leg, relabeling.guard.point) for leg in LEGS}
         landing_slot = {leg: list(self._leg_points[leg]).index(landing_of[leg]) for leg in LEGS}
         foot_of = {leg: int(self._leg_points[leg][0]) for leg in LEGS}
-        self._trajectory = Trajectory(list(found_adr))
+        force_adr = {leg: [int(self.ids.sensor_adr[i]) for i in self._leg_points[leg]] for leg in LEGS}
+        self._trajectory = Trajectory(self.ids.sensor_adr.tolist())
         for leg in LEGS:
             self._enable_contact(leg, True)
 
@@ -521,8 +530,7 @@ class Simulation:
                 # The sensors give the force each contact point exerts on the floor (world axes); the
                 # floor's on the foot is its opposite. Scalars: this runs every control tick.
                 fx = fy = fz = 0.0
-                for i in self._leg_points[stance]:
-                    adr = found_adr[i]
+                for adr in force_adr[stance]:
                     fx, fy, fz = fx - sensordata[adr + 1], fy - sensordata[adr + 2], fz - sensordata[adr + 3]
                 f_normal = fx * nx + fy * ny + fz * nz
                 if f_normal < step.min_normal_force:
