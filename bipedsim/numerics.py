@@ -41,29 +41,52 @@ def _apply_forked_task(item):
     return _forked_task(item)
 
 
-def forked_map(f: Callable, items: Sequence, workers: int, done: Callable[[], None] | None = None) -> list:
-    """[f(item) for item in items] in `workers` processes forked from this one: they inherit f and
-    everything it holds (a model, a controller, caches), so only the items and the results are
-    pickled. Serial with one worker or one item, and inside a worker. `done()` is called in this
-    process as each result comes in (a progress bar's tick)."""
-    global _forked_task
-    tick = done or (lambda: None)
+class ForkedPool:
+    """Processes forked from this one to apply f to items, kept for several maps (the Jacobians of one
+    Newton solve) so that they fork once: they inherit f and everything it holds (a model, a
+    controller, caches), so only the items and the results are pickled. Serial with one worker or
+    one item, and inside a worker; `workers` may be changed until the first map forks. A context
+    manager: the processes end with it."""
 
-    def collected(results) -> list:
+    def __init__(self, f: Callable, workers: int):
+        self.f, self.workers = f, workers
+        self._pool = None
+
+    def map(self, items: Sequence, done: Callable[[], None] | None = None) -> list:
+        """[f(item) for item in items]; `done()` is called in this process as each result comes in
+        (a progress bar's tick)."""
+        global _forked_task
+        if self.workers <= 1 or len(items) <= 1 or _in_worker:
+            results = map(self.f, items)
+        else:
+            if self._pool is None:
+                # The workers inherit f as they fork (also one the pool forks again to replace a lost
+                # worker): it stays set while the pool lives.
+                self._previous_task, _forked_task = _forked_task, self.f
+                self._pool = multiprocessing.get_context("fork").Pool(self.workers, initializer=_start_worker)
+            results = self._pool.imap(_apply_forked_task, items)
         out = []
         for result in results:
             out.append(result)
-            tick()
+            if done:
+                done()
         return out
 
-    if workers <= 1 or len(items) <= 1 or _in_worker:
-        return collected(map(f, items))
-    _forked_task = f
-    try:
-        with multiprocessing.get_context("fork").Pool(min(workers, len(items)), initializer=_start_worker) as pool:
-            return collected(pool.imap(_apply_forked_task, items))
-    finally:
-        _forked_task = None
+    def __enter__(self) -> "ForkedPool":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        global _forked_task
+        if self._pool is not None:
+            self._pool.terminate()
+            self._pool.join()
+            self._pool, _forked_task = None, self._previous_task
+
+
+def forked_map(f: Callable, items: Sequence, workers: int, done: Callable[[], None] | None = None) -> list:
+    """[f(item) for item in items] in `workers` processes forked for this map (`ForkedPool`)."""
+    with ForkedPool(f, workers) as pool:
+        return pool.map(items, done)
 
 
 def broyden_update(J: np.ndarray, dx: np.ndarray, df: np.ndarray) -> np.ndarray:
@@ -72,13 +95,27 @@ def broyden_update(J: np.ndarray, dx: np.ndarray, df: np.ndarray) -> np.ndarray:
     return J + np.outer(df - J @ dx, dx) / float(dx @ dx)
 
 
+def forward_difference_jacobian(pool: ForkedPool, x: np.ndarray, fx: np.ndarray, step: float, columns: Sequence[int],
+                                rows: Sequence[int], done: Callable[[], None] | None = None) -> np.ndarray:
+    """Rows `rows` of df/dx at x by forward differences from fx = f(x)[rows], in the coordinates
+    `columns` (one column each), with f = pool.f evaluated in the pool: half the evaluations of
+    central differences, for a Jacobian that only steers Newton's steps."""
+    unit = np.eye(len(x))
+    values = pool.map([x + step * unit[i] for i in columns], done)
+    return np.column_stack([(value[rows] - fx) / step for value in values])
+
+
 def central_difference_jacobian(f: Residual, x: np.ndarray, step: float, workers: int = 1,
-                                done: Callable[[], None] | None = None) -> np.ndarray:
-    """df/dx at x by central differences with step `step` in every coordinate; the 2n evaluations in
-    `workers` forked processes, `done()` after each (`forked_map`)."""
-    points = [x + sign * step * e for e in np.eye(len(x)) for sign in (1.0, -1.0)]
-    values = forked_map(f, points, workers, done)
-    return np.column_stack([(values[2 * i] - values[2 * i + 1]) / (2 * step) for i in range(len(x))])
+                                done: Callable[[], None] | None = None, columns: Sequence[int] | None = None,
+                                pool: ForkedPool | None = None) -> np.ndarray:
+    """df/dx at x by central differences with step `step`, in the coordinates `columns` (default: all;
+    the result has one column per coordinate); the evaluations in `pool` (a `ForkedPool` of f) or in
+    `workers` processes forked for them, `done()` after each."""
+    columns = range(len(x)) if columns is None else columns
+    unit = np.eye(len(x))
+    points = [x + sign * step * unit[i] for i in columns for sign in (1.0, -1.0)]
+    values = pool.map(points, done) if pool is not None else forked_map(f, points, workers, done)
+    return np.column_stack([(values[2 * k] - values[2 * k + 1]) / (2 * step) for k in range(len(columns))])
 
 
 @dataclass(frozen=True)
@@ -92,7 +129,7 @@ class NewtonSolution:
 
 
 def newton(residual: Residual, x0: np.ndarray, *, tol: float, max_iterations: int = 20, step: float = 1e-7,
-           forward: bool = False, jacobian: Callable[[np.ndarray], np.ndarray] | None = None,
+           forward: bool = False, jacobian: Callable[[np.ndarray, np.ndarray, bool], np.ndarray] | None = None,
            final_jacobian: bool = False, halvings: int = 0, reuse_jacobian: bool = False,
            error: type[BipedsimError] = BipedsimError, what: str = "Newton's method",
            show: Callable[[np.ndarray], str] | None = None) -> NewtonSolution:
@@ -103,7 +140,9 @@ def newton(residual: Residual, x0: np.ndarray, *, tol: float, max_iterations: in
         step: finite-difference step of the Jacobian (unless `jacobian` is given).
         forward: forward differences (one residual per coordinate, for costly residuals) instead of
             central ones.
-        jacobian: d residual / dx at x, if it is better computed otherwise.
+        jacobian: (x, r, final) -> d residual / dx at x, if it is better computed otherwise: r is the
+            residual at x, and `final` says that x is the root, whose Jacobian the solution reports
+            (the steps' Jacobians may be cheaper, less accurate ones).
         final_jacobian: compute the Jacobian at the root too (it is in the solution; else None).
         halvings: how often a step that does not reduce the residual is halved (see the module doc).
         reuse_jacobian: keep the last Jacobian for the next step (a chord step: one residual instead
@@ -120,9 +159,9 @@ def newton(residual: Residual, x0: np.ndarray, *, tol: float, max_iterations: in
     show = show or (lambda x: np.array2string(x, precision=6))
     x = np.asarray(x0, dtype=float)
 
-    def derivative(x: np.ndarray, r: np.ndarray) -> np.ndarray:
+    def derivative(x: np.ndarray, r: np.ndarray, final: bool) -> np.ndarray:
         if jacobian is not None:
-            return jacobian(x)
+            return jacobian(x, r, final)
         if forward:
             return np.column_stack([(residual(x + step * e) - r) / step for e in np.eye(len(x))])
         return central_difference_jacobian(residual, x, step)
@@ -140,7 +179,7 @@ def newton(residual: Residual, x0: np.ndarray, *, tol: float, max_iterations: in
                 if np.abs(r_new).max() <= _CHORD_CONTRACTION * np.abs(r).max():  # the chord step did its job
                     x, r = x + dx, r_new
                     continue
-            J = derivative(x, r)
+            J = derivative(x, r, final=converged)
             J_kept = J if reuse_jacobian else None
             if converged:
                 return NewtonSolution(x, float(np.abs(r).max()), iteration - 1, J)

@@ -13,16 +13,20 @@ its eigenvalues are those of the map on the others (the quotient by the symmetry
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
 from bipedsim.errors import FixedPointError
-from bipedsim.numerics import central_difference_jacobian, newton
+from bipedsim.numerics import ForkedPool, central_difference_jacobian, forward_difference_jacobian, newton
 
 ReturnMap = Callable[[np.ndarray], np.ndarray]
 NEUTRAL_TOLERANCE = 1e-4  # how far a neutral coordinate's column of DP may be from e_i
+FORK_MIN_MAP_SECONDS = 0.02
+"""Maps faster than this (the first one, timed) run in this process: forking the workers costs more
+than they save (compass3d-divider's 10 ms maps: 0.43 s for an analysis on 2 workers, 0.29 s on 1)."""
 
 
 @dataclass(frozen=True)
@@ -72,10 +76,12 @@ def find_fixed_point(P: ReturnMap, x0: np.ndarray, tol: float = 1e-10, max_itera
     Each iteration solves (DP - I) dx = x - P(x) in the coordinates that are not `neutral` (those stay
     at their value in x0); a step that does not reduce the residual, or on which the map fails (the
     walker falls), is halved (up to 10 times). `step` is the central-difference step of the Jacobian.
-    DP is kept between iterations while the steps it gives cut the residual tenfold (one map per
-    iteration instead of 2n + 1) and computed afresh at the fixed point for the eigenvalues. Its 2n maps
-    run in `workers` processes forked from this one: P must be a function of x alone (what it
-    changes in its own state is lost with the worker). `progress()` is called after every map.
+    DP steers the steps by forward differences (n maps) and is kept between iterations while the
+    steps it gives cut the residual tenfold (one map per iteration instead of n + 1); at the fixed
+    point it is computed afresh by central differences (2n maps) for the eigenvalues, the neutral
+    coordinates' columns only there. Its maps run in `workers` processes forked from this
+    one once per solve (unless a map takes less than FORK_MIN_MAP_SECONDS): P must be a function of
+    x alone (what it changes in its own state is lost with the worker). `progress()` is called after every map.
     No warm-up walk is needed: an unstable orbit is found as well as a stable one.
 
     Raises:
@@ -85,7 +91,8 @@ def find_fixed_point(P: ReturnMap, x0: np.ndarray, tol: float = 1e-10, max_itera
     """
     x0 = np.asarray(x0, dtype=float)
     free = np.setdiff1d(np.arange(len(x0)), neutral)
-    full: dict[str, np.ndarray] = {}
+    full: dict[str, np.ndarray | float] = {}
+    pool = ForkedPool(P, workers)
 
     def embed(z: np.ndarray) -> np.ndarray:
         x = x0.copy()
@@ -96,19 +103,32 @@ def find_fixed_point(P: ReturnMap, x0: np.ndarray, tol: float = 1e-10, max_itera
 
     def residual(z: np.ndarray) -> np.ndarray:
         x = embed(z)
+        start = time.perf_counter()
         x_next = P(x)
+        if "map seconds" not in full:  # the first map says whether forking pays
+            full["map seconds"] = time.perf_counter() - start
+            if full["map seconds"] < FORK_MIN_MAP_SECONDS:
+                pool.workers = 1
         tick()
         return (x_next - x)[free]
 
-    def derivative(z: np.ndarray) -> np.ndarray:
-        full["J"] = jacobian(P, embed(z), step, workers, tick)
-        return full["J"][np.ix_(free, free)] - np.eye(len(free))
+    with pool:  # forked once for all the solve's Jacobians
+        def derivative(z: np.ndarray, r: np.ndarray, final: bool) -> np.ndarray:
+            x = embed(z)
+            if not final:  # a step's: forward differences from P(x)[free] = r + x[free]
+                return forward_difference_jacobian(pool, x, r + z, step, free, free, tick) - np.eye(len(free))
+            full["free columns"] = central_difference_jacobian(P, x, step, done=tick, columns=free, pool=pool)
+            return full["free columns"][free] - np.eye(len(free))
 
-    solution = newton(residual, x0[free], tol=tol, max_iterations=max_iterations, jacobian=derivative,
-                      final_jacobian=True, halvings=10, reuse_jacobian=True, error=FixedPointError,
-                      what="Newton's method",
-                      show=lambda z: np.array2string(embed(z), precision=6))
-    x, J = embed(solution.x), full["J"]
+        solution = newton(residual, x0[free], tol=tol, max_iterations=max_iterations, jacobian=derivative,
+                          final_jacobian=True, halvings=10, reuse_jacobian=True, error=FixedPointError,
+                          what="Newton's method",
+                          show=lambda z: np.array2string(embed(z), precision=6))
+        x = embed(solution.x)
+        J = np.zeros((len(x), len(x)))
+        J[:, free] = full["free columns"]
+        if neutral:  # their columns are needed at the fixed point only, for the check
+            J[:, list(neutral)] = central_difference_jacobian(P, x, step, done=tick, columns=list(neutral), pool=pool)
     _check_neutral(J, neutral, x)
     return FixedPoint(x, solution.residual, solution.iterations, J, sorted_eigenvalues(J[np.ix_(free, free)]),
                       tuple(neutral))
