@@ -327,7 +327,7 @@ def analyze(scenario: Scenario, engine: str, progress: Callable[[], None] | None
     # No neutral coordinates here: MuJoCo's soft footstrike loads both feet for a moment, and on a slope
     # that turns a walker with a free heading (models/compass3d_divider/README.md).
     fp = find_fixed_point(sim.return_map, x0, tol=1e-9, step=scenario.jacobian_step[engine], workers=workers,
-                          progress=tick)
+                          progress=tick, smooth=False)
     _, period, result = sim.section_to_section(fp.x)
     post_impact = result.steps[0].post_impact if sim.section.relabel else None
     return Analysis(engine, built, fp, post_impact, period, sim.section.name, seeded_by)

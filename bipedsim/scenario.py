@@ -106,9 +106,9 @@ SCHEMA = {
                               doc="steps walked from the initial state before Newton's method starts (0: the "
                                   "initial state carried to the section, at most one step)"),
         "jacobian_step_hybrid": Field(float, default=1e-6, positive=True,
-                                      doc="central-difference step of the hybrid map's Jacobian"),
+                                      doc="finite-difference step of the hybrid map's Jacobians"),
         "jacobian_step_mujoco": Field(float, default=1e-5, positive=True,
-                                      doc="central-difference step of the MuJoCo map's Jacobian"),
+                                      doc="finite-difference step of the MuJoCo map's Jacobians"),
     },
     "disturbances": {
         "push": {

@@ -1,4 +1,5 @@
-"""Poincaré analysis of a return map: Newton fixed point, Jacobian by central differences, eigenvalues.
+"""Poincaré analysis of a return map: Newton fixed point, Jacobian by finite differences (central at
+the fixed point), eigenvalues.
 
 A return map is any function x -> P(x) on section coordinates: the hybrid model's
 (`HybridModel.return_map`) or the MuJoCo loop's (`Simulation.return_map`), each on the guard of the
@@ -70,16 +71,18 @@ def sorted_eigenvalues(J: np.ndarray) -> np.ndarray:
 
 def find_fixed_point(P: ReturnMap, x0: np.ndarray, tol: float = 1e-10, max_iterations: int = 20,
                      step: float = 1e-6, neutral: tuple[int, ...] = (), workers: int = 1,
-                     progress: Callable[[], None] | None = None) -> FixedPoint:
-    """Solve P(x) = x by Newton's method (`bipedsim.numerics.newton`) with a central-difference Jacobian.
+                     progress: Callable[[], None] | None = None, smooth: bool = True) -> FixedPoint:
+    """Solve P(x) = x by Newton's method (`bipedsim.numerics.newton`) with finite-difference Jacobians.
 
     Each iteration solves (DP - I) dx = x - P(x) in the coordinates that are not `neutral` (those stay
     at their value in x0); a step that does not reduce the residual, or on which the map fails (the
-    walker falls), is halved (up to 10 times). `step` is the central-difference step of the Jacobian.
-    DP steers the steps by forward differences (n maps) and is kept between iterations while the
-    steps it gives cut the residual tenfold (one map per iteration instead of n + 1); at the fixed
-    point it is computed afresh by central differences (2n maps) for the eigenvalues, the neutral
-    coordinates' columns only there. Its maps run in `workers` processes forked from this
+    walker falls), is halved (up to 10 times). `step` is the finite-difference step of the Jacobians.
+    DP steers the steps, by forward differences (n maps) if P is `smooth` at the scale of `step` (the
+    rigid model's, integrated to a tight tolerance) and else by central ones (MuJoCo's, rough with
+    contact and timestep: forward steering took bolt-walk's analysis 17 iterations instead of 7), and
+    is kept between iterations while the steps it gives cut the residual tenfold (one map per
+    iteration); at the fixed point it is computed afresh by central differences (2n maps) for the
+    eigenvalues, the neutral coordinates' columns only there. Its maps run in `workers` processes forked from this
     one once per solve (unless a map takes less than FORK_MIN_MAP_SECONDS): P must be a function of
     x alone (what it changes in its own state is lost with the worker). `progress()` is called after every map.
     No warm-up walk is needed: an unstable orbit is found as well as a stable one.
@@ -115,7 +118,7 @@ def find_fixed_point(P: ReturnMap, x0: np.ndarray, tol: float = 1e-10, max_itera
     with pool:  # forked once for all the solve's Jacobians
         def derivative(z: np.ndarray, r: np.ndarray, final: bool) -> np.ndarray:
             x = embed(z)
-            if not final:  # a step's: forward differences from P(x)[free] = r + x[free]
+            if smooth and not final:  # a step's: forward differences from P(x)[free] = r + x[free]
                 return forward_difference_jacobian(pool, x, r + z, step, free, free, tick) - np.eye(len(free))
             full["free columns"] = central_difference_jacobian(P, x, step, done=tick, columns=free, pool=pool)
             return full["free columns"][free] - np.eye(len(free))
