@@ -31,7 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from bipedsim.dynamics import Dynamics
-from bipedsim.dynamics.kinematics import Kinematics, heading_frame
+from bipedsim.dynamics.kinematics import Kinematics, heading_component
 from bipedsim.errors import ControllerError, InputError, ModelError
 from bipedsim.model.constraints import FrameContact
 from bipedsim.schema import Field
@@ -128,10 +128,13 @@ class SHSController(Controller):
 
     def _in_heading_frame(self, v, offset, J_offset, drift_offset):
         """A world-horizontal vector p (with dp/dt = J v, d2p/dt2 = J a + drift) in the pelvis heading
-        frame, forward and lateral (`heading_frame`), with its Jacobian and drift: the outputs do
+        frame, forward and lateral (`heading_component`), with its Jacobian and drift: the outputs do
         not change when the walker turns about the vertical (in world axes MuJoCo's pelvis turned
         1.5 rad in 120 steps)."""
-        return heading_frame(self._coordinates.coordinate(self.heading), v, (offset, J_offset, drift_offset))
+        vector = (offset, J_offset, drift_offset)
+        heading = self._coordinates.coordinate(self.heading)
+        rows = [heading_component(axis, heading, v, vector) for axis in ("forward", "lateral")]
+        return tuple(np.array([row[i] for row in rows]) for i in range(3))
 
     def _knee_target(self, progress: float) -> tuple[float, float, float]:
         """q6^d and its first two derivatives in s: knee_lift sin^3(pi s / knee_straight_at) until the

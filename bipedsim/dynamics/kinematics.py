@@ -109,33 +109,23 @@ class Kinematics:
 def heading_component(axis: str, heading: KinematicValue | None, v: np.ndarray, vector: Vector) -> KinematicValue:
     """The component of a world vector d on the heading frame's 'forward', 'lateral' or 'vertical' axis,
     u(psi) . d, with psi the heading coordinate, given as its (value, gradient, drift) (`Coordinate.
-    evaluate`; None for 'vertical'): the rate and drift carry the heading's own rate and drift, so
-    the value does not change when the walker turns (`heading_frame`)."""
+    evaluate`; None for 'vertical'): the rate and drift carry the heading's own rate and drift
+    (du/dpsi = u', d2u/dpsi2 = -u), so the value does not change when the walker turns. The forward
+    and lateral components read only the vector's x and y rows (a horizontal vector may have no z)."""
     d, J, drift = vector
     if axis == "vertical":
         return float(d[2]), J[2].copy(), float(drift[2])
-    values, gradients, drifts = heading_frame(heading, v, vector)
-    row = 0 if axis == "forward" else 1
-    return float(values[row]), gradients[row], float(drifts[row])
-
-
-def heading_frame(heading: KinematicValue, v: np.ndarray, vector: Vector) -> Vector:
-    """A world vector's forward and lateral components in the heading frame, (values (2,), Jacobian
-    (2, nv), drifts (2,)): U(psi) d_xy with the rows of U the axes u_f = (cos psi, sin psi) and
-    u_l = (-sin psi, cos psi), dU/dpsi = [[0, 1], [-1, 0]] U and d2U/dpsi2 = -U, so that
-    d/dt (U d) = U J v + psi_dot dU d and the drift gains 2 psi_dot dU J v - psi_dot^2 U d +
-    (dU d) psi's drift. Reads only the vector's x and y rows (a horizontal vector may have no z)."""
-    d, J, drift = vector
     psi, heading_gradient, heading_drift = heading
     psi_dot = float(heading_gradient @ v)
     c, s = math.cos(psi), math.sin(psi)
-    U = np.array([[c, s], [-s, c]])
-    dU = np.array([[-s, c], [-c, -s]])
-    d_xy, J_xy = d[:2], J[:2]
-    value, turn = U @ d_xy, dU @ d_xy
-    gradient = U @ J_xy + np.outer(turn, heading_gradient)
-    rate_drift = U @ drift[:2] + (2.0 * psi_dot) * (dU @ (J_xy @ v)) - psi_dot**2 * value + turn * heading_drift
-    return value, gradient, rate_drift
+    (ux, uy), (dux, duy) = ((c, s), (-s, c)) if axis == "forward" else ((-s, c), (-c, -s))  # u and du/dpsi, z = 0
+    dx, dy = float(d[0]), float(d[1])
+    along, turn = ux * dx + uy * dy, dux * dx + duy * dy
+    Jv_x, Jv_y = J[:2] @ v
+    gradient = ux * J[0] + uy * J[1] + turn * heading_gradient
+    rate_drift = (ux * drift[0] + uy * drift[1] + 2.0 * psi_dot * (dux * Jv_x + duy * Jv_y) - psi_dot**2 * along
+                  + turn * heading_drift)
+    return along, gradient, float(rate_drift)
 
 
 def difference(a: Vector, b: Vector) -> Vector:
