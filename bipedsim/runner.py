@@ -317,7 +317,7 @@ def analyze(scenario: Scenario, engine: str, progress: Callable[[], None] | None
         # A rigid footstrike cannot turn a walker with a free heading that is not turning: the heading
         # is neutral (its eigenvalue 1 is left out).
         fp = find_fixed_point(model.return_map, x0, step=scenario.jacobian_step[engine],
-                              neutral=robot.neutral_section_index, workers=workers, progress=tick)
+                              neutral=robot.neutral_section_index, workers=workers, progress=tick, smooth=True)
         period = model.section_to_section(fp.x)[1]
         gait = model.gait_step(fp.x)
         return Analysis(engine, built, fp, model.post_impact(fp.x), period, model.section.name, seeded_by,
@@ -327,7 +327,7 @@ def analyze(scenario: Scenario, engine: str, progress: Callable[[], None] | None
     # No neutral coordinates here: MuJoCo's soft footstrike loads both feet for a moment, and on a slope
     # that turns a walker with a free heading (models/compass3d_divider/README.md).
     fp = find_fixed_point(sim.return_map, x0, tol=1e-9, step=scenario.jacobian_step[engine], workers=workers,
-                          progress=tick, smooth=False)
+                          progress=tick)
     _, period, result = sim.section_to_section(fp.x)
     post_impact = result.steps[0].post_impact if sim.section.relabel else None
     return Analysis(engine, built, fp, post_impact, period, sim.section.name, seeded_by)

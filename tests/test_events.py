@@ -75,7 +75,7 @@ def test_a_midswing_section_has_the_footstrike_sections_eigenvalues(midswing, en
             fp = find_fixed_point(hybrid.return_map, x0)
             period = hybrid.section_to_section(fp.x)[1]
         else:
-            fp = find_fixed_point(sim.return_map, x0, tol=1e-9, step=1e-5, smooth=False)
+            fp = find_fixed_point(sim.return_map, x0, tol=1e-9, step=1e-5)
             period = sim.section_to_section(fp.x)[1]
         results[section] = (np.sort(np.abs(fp.eigenvalues))[::-1][:3], period, fp)
     (ahead, period_ahead, _), (behind, period_behind, fp_behind) = results["swing_ahead"], results["swing_behind"]

@@ -71,18 +71,20 @@ def sorted_eigenvalues(J: np.ndarray) -> np.ndarray:
 
 def find_fixed_point(P: ReturnMap, x0: np.ndarray, tol: float = 1e-10, max_iterations: int = 20,
                      step: float = 1e-6, neutral: tuple[int, ...] = (), workers: int = 1,
-                     progress: Callable[[], None] | None = None, smooth: bool = True) -> FixedPoint:
+                     progress: Callable[[], None] | None = None, smooth: bool = False) -> FixedPoint:
     """Solve P(x) = x by Newton's method (`bipedsim.numerics.newton`) with finite-difference Jacobians.
 
     Each iteration solves (DP - I) dx = x - P(x) in the coordinates that are not `neutral` (those stay
     at their value in x0); a step that does not reduce the residual, or on which the map fails (the
     walker falls), is halved (up to 10 times). `step` is the finite-difference step of the Jacobians.
     DP steers the steps, by forward differences (n maps) if P is `smooth` at the scale of `step` (the
-    rigid model's, integrated to a tight tolerance) and else by central ones (MuJoCo's, rough with
-    contact and timestep: forward steering took bolt-walk's analysis 17 iterations instead of 7), and
-    is kept between iterations while the steps it gives cut the residual tenfold (one map per
-    iteration); at the fixed point it is computed afresh by central differences (2n maps) for the
-    eigenvalues, the neutral coordinates' columns only there. Its maps run in `workers` processes forked from this
+    rigid model's return map, integrated to a tight tolerance: `runner.analyze`), else by central
+    ones (MuJoCo's, rough with contact and timestep: forward steering took bolt-walk's analysis 17
+    iterations instead of 7; an HZD's restricted map, whose inner Newton solves to 1e-13: forward
+    steering led the five-link gait search to a state it could not solve), and is kept between
+    iterations while the steps it gives cut the residual tenfold (one map per iteration); at the
+    fixed point it is computed afresh by central differences (2n maps) for the eigenvalues, the
+    neutral coordinates' columns only there. Its maps run in `workers` processes forked from this
     one once per solve (unless a map takes less than FORK_MIN_MAP_SECONDS): P must be a function of
     x alone (what it changes in its own state is lost with the worker). `progress()` is called after every map.
     No warm-up walk is needed: an unstable orbit is found as well as a stable one.
