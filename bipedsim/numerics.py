@@ -85,7 +85,7 @@ class ForkedPool:
 
 def forked_map(f: Callable, items: Sequence, workers: int, done: Callable[[], None] | None = None) -> list:
     """[f(item) for item in items] in `workers` processes forked for this map (`ForkedPool`)."""
-    with ForkedPool(f, workers) as pool:
+    with ForkedPool(f, min(workers, len(items))) as pool:
         return pool.map(items, done)
 
 
@@ -96,7 +96,7 @@ def broyden_update(J: np.ndarray, dx: np.ndarray, df: np.ndarray) -> np.ndarray:
 
 
 def forward_difference_jacobian(pool: ForkedPool, x: np.ndarray, fx: np.ndarray, step: float, columns: Sequence[int],
-                                rows: Sequence[int], done: Callable[[], None] | None = None) -> np.ndarray:
+                                rows: Sequence[int] | slice, done: Callable[[], None] | None = None) -> np.ndarray:
     """Rows `rows` of df/dx at x by forward differences from fx = f(x)[rows], in the coordinates
     `columns` (one column each), with f = pool.f evaluated in the pool: half the evaluations of
     central differences, for a Jacobian that only steers Newton's steps."""
@@ -163,7 +163,7 @@ def newton(residual: Residual, x0: np.ndarray, *, tol: float, max_iterations: in
         if jacobian is not None:
             return jacobian(x, r, final)
         if forward:
-            return np.column_stack([(residual(x + step * e) - r) / step for e in np.eye(len(x))])
+            return forward_difference_jacobian(ForkedPool(residual, 1), x, r, step, range(len(x)), slice(None))
         return central_difference_jacobian(residual, x, step)
 
     J_kept = None

@@ -26,13 +26,14 @@ Off the surface (after an impact) the correction of eq. 86 acts on phi_ddot alon
 dy_z/dt = -epsilon y_z.
 
 The theta-derivatives of M_r (the Coriolis terms of D_alpha, the gradients of W_alpha and V_alpha) are
-central differences along the constrained motions: Pinocchio's analytic route (dM along w = C(q, w) +
-C(q, w)', dJ from the Jacobians' time variation) is wrong for the composite joints its MJCF parser makes
-of a body's several joints, as the compass's root is (`scripts/composite_derivatives.py`: errors of the
-order of the entries themselves, where the constraint drifts every solve uses are right to 1e-10). The swing foot is kept level with the ground by its
-ankle (its tilt from the ground normal follows a critically damped response at `level_rate`), so that
-it lands flat. The torques then follow from the dynamics under the active domain's constraints,
-a = a0 + A u, solved for zeta_ddot and the swing foot's tilting acceleration together.
+central differences along the constrained motions: Pinocchio's analytic route (dM along w =
+C(q, w) + C(q, w)', dJ from the Jacobians' time variation) is wrong for the composite joints its MJCF
+parser makes of a body's several joints, as the compass's root is (`scripts/composite_derivatives.py`:
+errors of the order of the entries themselves, where the constraint drifts every solve uses are right
+to 1e-10). The swing foot is kept level with the ground by its ankle (its tilt from the ground
+normal follows a critically damped response at `level_rate`), so that it lands flat. The torques
+then follow from the dynamics under the active domain's constraints, a = a0 + A u, solved for
+zeta_ddot and the swing foot's tilting acceleration together.
 
 On a slope the roll joint still turns about the world's forward axis, not the ground's, so M_r depends
 a little on phi and the reduction holds only approximately: on the compass3d, 2 deg up or down, the

@@ -86,7 +86,8 @@ def find_fixed_point(P: ReturnMap, x0: np.ndarray, tol: float = 1e-10, max_itera
     fixed point it is computed afresh by central differences (2n maps) for the eigenvalues, the
     neutral coordinates' columns only there. Its maps run in `workers` processes forked from this
     one once per solve (unless a map takes less than FORK_MIN_MAP_SECONDS): P must be a function of
-    x alone (what it changes in its own state is lost with the worker). `progress()` is called after every map.
+    x alone (what it changes in its own state is lost with the worker). `progress()` is called
+    after every map.
     No warm-up walk is needed: an unstable orbit is found as well as a stable one.
 
     Raises:
