@@ -79,22 +79,28 @@ DAMPED_JOINT_PARAMETERS: Schema = {
 
 class DampedJoints:
     """Joints held near zero by a PD law on their own motors: a light swing foot's ankle, which the
-    hybrid model locks and whose rotation does not matter."""
+    hybrid model locks and whose rotation does not matter; or the ankle springs of the kneed biped
+    (tutorial sec. 6.3, K^Theta with Theta_0 = 0)."""
 
-    def __init__(self, robot: Robot, params: Mapping[str, Any]):
-        self.kp, self.kd = params["kp"], params["kd"]
+    def __init__(self, robot: Robot, joints: list[str], kp: float, kd: float, key: str = "controller.params.damped_joints"):
+        self.kp, self.kd = kp, kd
         actuators, self._q, self._v = [], [], []
-        for name in params["damped_joints"]:
-            iq, iv = robot.parameter_joint(name, "controller.params.damped_joints")
+        for name in joints:
+            iq, iv = robot.parameter_joint(name, key)
             columns = np.flatnonzero(np.abs(robot.B[iv]) > 0)
             if len(columns) != 1 or np.count_nonzero(robot.B[:, columns[0]]) != 1:
-                raise InputError(f"key 'controller.params.damped_joints': joint '{name}' needs a motor of its own")
+                raise InputError(f"key '{key}': joint '{name}' needs a motor of its own")
             actuators.append(int(columns[0]))
             self._q.append(iq)
             self._v.append(iv)
         self.actuators = np.array(actuators, dtype=int)
         self.others = np.setdiff1d(np.arange(robot.nu), self.actuators)
         """The actuators left to the controller's own law."""
+
+    @classmethod
+    def from_params(cls, robot: Robot, params: Mapping[str, Any]) -> "DampedJoints":
+        """The damped joints of `DAMPED_JOINT_PARAMETERS`."""
+        return cls(robot, params["damped_joints"], params["kp"], params["kd"])
 
     def torques(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """PD torques of the damped joints' motors, in the order of `actuators`."""

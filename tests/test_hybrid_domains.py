@@ -9,6 +9,7 @@ import pytest
 
 from bipedsim.analysis.poincare import find_fixed_point
 from bipedsim.engines.hybrid import HybridModel
+from bipedsim.engines.mujoco.loop import Simulation
 from bipedsim.model.robot import Robot
 from bipedsim.model.terrain import Ground
 from conftest import FIXTURES
@@ -94,3 +95,24 @@ def test_the_knee_strike_section_has_the_same_gait_and_eigenvalues(kneed):
     big = lambda fp: np.sort(np.abs(fp.eigenvalues))[::-1][:3]
     np.testing.assert_allclose(big(fp_knee), big(fp_heel), atol=1e-5)
     assert knee_model.section_to_section(fp_knee.x)[1] == pytest.approx(heel_step.duration, abs=1e-8)
+
+
+def test_mujoco_latches_the_knees_at_the_knee_strike_and_walks_the_hybrid_gait(kneed):
+    """In MuJoCo the domains' knee locks are joint equalities switched on at the knee-strike event and
+    off at the footstrike that releases them: 60 steps from the hybrid fixed point, each with its
+    knee strike (a joint guard event) before its footstrike, the knees within 0.01 rad of straight at every footstrike and
+    the stance knee straight at every knee strike, the period within 3 % of the hybrid model's."""
+    robot, model, fp = kneed
+    q, v, _ = model.reset(model.section, *robot.state_from_section(fp.x))
+    hybrid = model.step(q, v)
+    run = Simulation(robot, Ground(SLOPE, 1.0), model.controller, 0.0005).run(q, v, 60)
+    assert not run.fell and len(run.steps) == 60
+    guards = [(e.guard_of, e.step) for e in run.events if e.guard_of]
+    assert guards == [(name, k) for k in range(60) for name in ("knee_free", "knee_locked")]
+    knees = [robot.section_names.index(n) for n in ("knee_stance", "knee_swing")]
+    for event in run.events:
+        if event.guard_of == "knee_locked":
+            assert np.abs(event.state[knees]).max() < 1e-2
+        elif event.guard_of == "knee_free":
+            assert abs(event.state[knees[0]]) < 1e-2
+    assert np.mean([s.period for s in run.steps[-10:]]) == pytest.approx(hybrid.duration, rel=0.03)  # 2.2 % shorter

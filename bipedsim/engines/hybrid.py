@@ -346,10 +346,11 @@ class HybridModel:
 
     # -------------------------------------------------------------------------------- steps
     def step(self, q: np.ndarray, v: np.ndarray, t0: float = 0.0, step: int = 0,
-             start: Domain | None = None, stop: Domain | None = None) -> HybridStep:
+             start: Domain | None = None, stop: Domain | None = None, until: Domain | None = None) -> HybridStep:
         """Integrate from the relabeled state (q, v) in domain `start` (default: the first domain of
         the cycle) through the relabeling reset, recording the state just before the reset of domain
-        `stop` (default: the section domain) as the step's pre-impact state.
+        `stop` (default: the section domain) as the step's pre-impact state. With `until`, end at that
+        domain's guard instead, before its reset (q_next, v_next are then the state at the guard).
 
         Raises:
             Fall: the hip dropped below its minimum height, no transition came within the step limit, or
@@ -379,6 +380,9 @@ class HybridModel:
             q_minus, v_minus = self._split(y)
             if domain.name == stop.name:
                 record.q_minus, record.v_minus = q_minus, v_minus
+            if until is not None and domain.name == until.name:
+                q_plus, v_plus = q_minus, v_minus
+                break
             if domain.relabel:
                 pin.framesForwardKinematics(self.robot.model, self._kinematics, q_minus)
                 feet = [self._kinematics.oMf[self.robot.legs[leg].frame_id].translation for leg in LEGS]

@@ -81,6 +81,7 @@ class JointLock:
     label: str
     v_index: int
     pushes: int = 0
+    joint: str = ""
 
 
 Constraint = FrameContact | JointLock
@@ -104,4 +105,4 @@ def point_foot(robot: Robot, leg: str) -> FrameContact:
 
 
 def joint_lock(robot: Robot, joint: str, pushes: int = 0) -> JointLock:
-    return JointLock(label=f"{joint} lock", v_index=robot.joint_index(joint, "lock")[1], pushes=pushes)
+    return JointLock(label=f"{joint} lock", v_index=robot.joint_index(joint, "lock")[1], pushes=pushes, joint=joint)

@@ -491,6 +491,13 @@ class Robot:
         limits = self.actuator_limits()
         return tuple(limits), np.array([max(abs(r[0]), abs(r[1])) if r else math.inf for r in limits.values()])
 
+    def mirror_joint(self, name: str) -> str:
+        """The joint that the left/right relabeling swaps with joint `name` (itself if none)."""
+        for a, b in self.description["mirror"]["swap_joints"]:
+            if name in (a, b):
+                return b if name == a else a
+        return name
+
     def _mirror(self) -> Mirror:
         spec = self.description["mirror"]
         q_index, q_sign = np.arange(self.nq), np.ones(self.nq)

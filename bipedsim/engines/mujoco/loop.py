@@ -88,8 +88,9 @@ from bipedsim.engines.mujoco.records import (
     Trajectory,
 )
 from bipedsim.engines.mujoco.disturbances import Disturbances
-from bipedsim.engines.mujoco.scene import CLEARANCE_SENSOR, compile_scene, control_substeps
+from bipedsim.engines.mujoco.scene import CLEARANCE_SENSOR, LOCK_EQUALITY, compile_scene, control_substeps
 from bipedsim.errors import Fall, ModelError
+from bipedsim.model.constraints import JointLock
 from bipedsim.model.domains import LEGS, Domain, other_leg
 from bipedsim.model.robot import Robot
 from bipedsim.model.sources import FLOOR_GEOM
@@ -194,6 +195,37 @@ class Simulation:
         self._warnings = self.data.warning.number  # a live view of MuJoCo's warning counters
         self._cos_max_tilt = math.cos(stop.max_torso_tilt)
         self._interrupted: Callable[[], str | None] = _not_interrupted
+        self._locks = self._lock_equalities()
+
+    def _lock_equalities(self) -> dict[tuple[str, str], tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Per (domain, physical stance leg): the ids of the joint equalities (`scene.LOCK_EQUALITY`) that
+        hold the joints the domain locks, those joints' qpos addresses, and where each is held: the
+        value of a joint guard on it (a knee latches straight, 0), else NaN (where it is as it locks)."""
+        m, robot = self.model, self.robot
+        latch = {d.guard.joint: d.guard.value for d in robot.domains.values() if d.guard.kind == "joint"}
+        locks = {}
+        for domain in robot.domains.values():
+            joints = [c.joint for c in domain.constraints if isinstance(c, JointLock)]
+            held_at = np.array([latch.get(j, math.nan) for j in joints])
+            for stance in LEGS:
+                physical = joints if stance == "left" else [robot.mirror_joint(j) for j in joints]
+                eq = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"{LOCK_EQUALITY}_{j}") for j in physical]
+                adr = [m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)] for j in physical]
+                locks[domain.name, stance] = np.array(eq, dtype=int), np.array(adr, dtype=int), held_at
+        return locks if any(len(eq) for eq, _, _ in locks.values()) else {}
+
+    def _hold_locks(self, domain: Domain, stance: str) -> None:
+        """Switch on the equalities of the joints `domain` locks, each holding its joint at its latch
+        value or where it is as it locks, and switch off the others (released joints)."""
+        if not self._locks:
+            return
+        eq, adr, held_at = self._locks[domain.name, stance]
+        m, d = self.model, self.data
+        newly = d.eq_active[eq] == 0
+        target = np.where(np.isnan(held_at), d.qpos[adr], held_at)
+        m.eq_data[eq[newly], 0] = (target - m.qpos0[adr])[newly]  # MuJoCo holds q - qpos0 = data[0]
+        d.eq_active[:] = 0
+        d.eq_active[eq] = 1
 
     def _target_body(self, target: str, what: str) -> int:
         """The body of the robot's hip or torso site (a disturbance's target)."""
@@ -389,6 +421,7 @@ class Simulation:
         records: list[StepRecord] = []
         events: list[Event] = []
         initial_strike = pre_impact
+        self._hold_locks(domain, stance)
         mujoco.mj_forward(m, d)
         # The post-impact state of the first step is the initial state (post-impact start) or is
         # taken when the initial impact has settled.
@@ -491,6 +524,7 @@ class Simulation:
                         push_from, push_until = push.window(record.time, record.period)
                 initial_strike, near_ground = False, False
                 stance, role, last_swing_height = swing, "lifting", math.inf
+                self._hold_locks(domain, stance)
                 step = StepAccumulator(record.time, hip_W, len(robot.section_names), landing_speed * SETTLED)
                 peak_u[:] = 0.0
                 clear = onset = None
@@ -524,6 +558,7 @@ class Simulation:
                     if domain is until:
                         return records, events, None
                     domain, joint_armed = robot.domains[domain.next], False
+                    self._hold_locks(domain, stance)
                 elif domain.guard.kind == "joint" and not joint_armed:
                     joint_armed = abs(q[domain.guard.q_index] - domain.guard.value) > domain.guard.arm_margin
             if role != "lifting":  # single support

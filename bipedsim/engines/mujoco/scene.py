@@ -9,6 +9,7 @@ import numpy as np
 
 from bipedsim.engines.mujoco.disturbances import Actuation
 from bipedsim.errors import InputError, ModelError
+from bipedsim.model.constraints import JointLock
 from bipedsim.model.robot import Robot
 from bipedsim.model.sources import FLOOR_GEOM
 from bipedsim.model.terrain import FLAT_REACH_M, Ground
@@ -25,6 +26,10 @@ CLEARANCE_SENSOR = "clearance"
 """Prefix of the names of the distance sensors from the floor to each contact geom (flat ground)."""
 CLEARANCE_CUTOFF = 1.0
 """Distance (m) at which those sensors saturate."""
+LOCK_EQUALITY = "lock"
+"""Prefix of the names of the joint equalities that hold the joints the domains lock (a knee latch)."""
+LOCK_SOLREF = (0.004, 1.0)
+"""Time constant (s) and damping ratio of those equalities: as stiff as the contacts, critically damped."""
 
 
 def apply_ground(spec: mujoco.MjSpec, ground: Ground, source: str) -> None:
@@ -84,10 +89,19 @@ def compile_scene(robot: Robot, ground: Ground, timestep: float | None = None,
         spec.option.timestep = timestep
     if ground.terrain is None:
         _add_clearance_sensors(spec, robot)
+    for joint in locked_joints(robot):
+        spec.add_equality(name=f"{LOCK_EQUALITY}_{joint}", type=mujoco.mjtEq.mjEQ_JOINT, name1=joint,
+                          active=False, solref=list(LOCK_SOLREF))
     model = spec.compile()
     if model.nq != robot.mj_model.nq or model.nv != robot.nv:
         raise ModelError(f"{robot.source.path}: the scene adds degrees of freedom to the robot")
     return model
+
+
+def locked_joints(robot: Robot) -> list[str]:
+    """The physical joints some domain locks, on either leg (a domain names them in the relabeled frame)."""
+    names = {c.joint for domain in robot.domains.values() for c in domain.constraints if isinstance(c, JointLock)}
+    return sorted(names | {robot.mirror_joint(n) for n in names})
 
 
 def _add_clearance_sensors(spec: mujoco.MjSpec, robot: Robot) -> None:

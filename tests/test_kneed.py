@@ -1,0 +1,109 @@
+"""The kneed biped with feet (tutorial sec. 6, models/kneed): its four-domain cycle (Fig. 11) and the
+domain-aware controlled symmetry with spring-dampers and scuffing prevention (sec. 6.3), on both engines."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from bipedsim.dynamics import Dynamics
+from bipedsim.engines.hybrid import WALKING_TOLERANCE, HybridModel
+from bipedsim.engines.mujoco.loop import Simulation
+from bipedsim.errors import InputError
+from bipedsim.model.robot import Robot
+from bipedsim.model.terrain import Ground
+from controllers import CONTROLLERS
+from controllers.base import ControlInput
+
+MODELS = Path(__file__).resolve().parent.parent / "models"
+SAGITTAL_CONTROL = {  # tutorial sec. 6.3 and Table 2
+    "gait_slope_deg": math.degrees(0.0575), "shaping_domains": ["knee_free", "knees_locked"],
+    "spring_joints": ["ankle_left", "ankle_right"], "spring_k": 2.0, "spring_c": 0.01,
+    "scuff_force_N": 1.0, "scuff_decay_per_m": 100.0, "scuff_point": "toe",
+}
+# The published fixed point on the knee-lock section (sec. 6.3: q2, q4, q6 and rates, q5's rate) in this
+# model's coordinates: thigh angles from the vertical (q2 = -theta_stance, q4 = theta_swing - theta_stance),
+# the stance foot flat (ankle_stance = -theta_stance), both knees straight.
+PUBLISHED_KNEE_LOCK = {
+    "theta_stance": -0.0503, "theta_swing": 0.4080, "knee_stance": 0.0, "knee_swing": 0.0,
+    "ankle_stance": 0.0503, "ankle_swing": -0.0032, "dtheta_stance": -1.0845, "dtheta_swing": -1.7480,
+    "dknee_stance": 0.0, "dknee_swing": -9.2966, "dankle_stance": 1.0845, "dankle_swing": 0.0,
+}
+
+
+@pytest.fixture(scope="module")
+def kneed():
+    robot = Robot(MODELS / "kneed")
+    controller = CONTROLLERS["symmetry"](robot, SAGITTAL_CONTROL)
+    model = HybridModel(robot, Ground(0.0, 1.0), controller, section="knee_free", tolerance=WALKING_TOLERANCE)
+    x = np.array([PUBLISHED_KNEE_LOCK[n] for n in robot.section_names])
+    return robot, controller, model, x
+
+
+@pytest.mark.parametrize("domain", ["knee_free", "knees_locked"])
+def test_the_shaped_domains_move_as_the_robot_under_rotated_gravity_with_springs_and_scuff_force(kneed, domain):
+    """In domains 1-2 the closed loop's constrained acceleration is that of the robot under gravity
+    rotated by gamma plus the ankle springs and the toe's repulsion (the contacts and knee locks absorb
+    the rest): the motor of the locked knee takes no part."""
+    robot, controller, model, x = kneed
+    q, v = model.state(x)
+    q, v = q + 0.01, v + 0.1  # off the section: any state of the domain's configuration space
+    d = model.domains[domain]
+    dynamics = Dynamics(robot)
+    u = controller.torques(ControlInput(0.0, q, v, "left", 0, 0.1, d))
+    closed_loop, _ = dynamics.constrained_acceleration(q, v, robot.B @ u, d.constraints)
+    springs = np.zeros(robot.nu)
+    springs[controller.springs.actuators] = controller.springs.torques(q, v)
+    shaped = controller.shaping_force(q) + controller.scuff_force(q, d.contacts[0].frame_id) + robot.B @ springs
+    expected, _ = dynamics.constrained_acceleration(q, v, shaped, d.constraints)
+    np.testing.assert_allclose(closed_loop, expected, atol=1e-9)
+    locked = [c.v_index for c in d.constraints if hasattr(c, "joint")]
+    assert np.all(u[np.flatnonzero(np.any(robot.B[locked], axis=0))] == 0.0)
+    assert np.abs(controller.scuff_force(q, d.contacts[0].frame_id)).max() > 0.0
+
+
+@pytest.mark.parametrize("domain", ["heel_rocker", "toe_off"])
+def test_double_support_has_the_ankle_springs_alone(kneed, domain):
+    robot, controller, model, x = kneed
+    q, v = model.state(x)
+    u = controller.torques(ControlInput(0.0, q, v + 0.3, "left", 0, 0.1, model.domains[domain]))
+    expected = np.zeros(robot.nu)
+    expected[controller.springs.actuators] = controller.springs.torques(q, v + 0.3)
+    np.testing.assert_array_equal(u, expected)
+    assert np.abs(expected).max() > 0.0
+
+
+def test_shaping_a_double_support_domain_is_refused_as_underactuated(kneed):
+    robot = kneed[0]
+    with pytest.raises(InputError, match="not fully actuated in domain 'heel_rocker'"):
+        CONTROLLERS["symmetry"](robot, {**SAGITTAL_CONTROL, "shaping_domains": ["heel_rocker"]})
+    with pytest.raises(InputError, match="no domain 'double'"):
+        CONTROLLERS["symmetry"](robot, {**SAGITTAL_CONTROL, "shaping_domains": ["double"]})
+
+
+def test_one_step_from_the_published_knee_lock_state_passes_the_four_guards_on_both_engines(kneed):
+    """Knee lock, heel strike (legs swap), stance toe strike, swing toe lift-off: the hybrid model's
+    domains in Fig. 11's order, and MuJoCo's guard events in the same order within 15 ms of the hybrid
+    model's times, the knees held by MuJoCo's lock equalities while their domains lock them."""
+    robot, controller, model, x = kneed
+    q, v, _ = model.reset(model.section, *model.state(x))
+    hybrid = model.step(q, v, start=model.domains["knees_locked"], stop=model.domains["knees_locked"])
+    q_next, v_next = hybrid.q_next, hybrid.v_next
+    rest = model.step(q_next, v_next, t0=hybrid.duration, until=model.domains["knee_free"])
+    phases = hybrid.phases + rest.phases
+    assert [p.domain for p in phases] == ["knees_locked", "heel_rocker", "toe_off", "knee_free"]
+    hybrid_guards = {p.domain: p.t_end for p in phases[:3]}
+
+    sim = Simulation(robot, Ground(0.0, 1.0), controller, 0.0004, section="knee_free")
+    run = sim.run(q, v, 2, start=model.domains["knees_locked"])
+    guards = [e for e in run.events if e.guard_of]
+    assert [e.guard_of for e in guards[:3]] == ["knees_locked", "heel_rocker", "toe_off"]
+    for event in guards[:3]:
+        assert event.time == pytest.approx(hybrid_guards[event.guard_of], abs=0.015)
+    knee_stance, knee_swing = (robot.section_names.index(n) for n in ("knee_stance", "knee_swing"))
+    heel_strike, toe_strike, toe_lift = guards[:3]
+    assert abs(heel_strike.state[knee_stance]) < 5e-3 and abs(heel_strike.state[knee_swing]) < 5e-3
+    assert abs(toe_lift.state[knee_stance]) < 5e-3  # the new stance knee stays locked
+    assert toe_lift.state[knee_swing] > 0.2  # the released knee has flexed (hybrid model: 0.42 rad)
