@@ -724,6 +724,40 @@ def cmd_compare(args) -> int:
     return 1 if any(g.fell for g in gaits) else 0
 
 
+def cmd_phase(args) -> int:
+    """Sagittal phase portraits of several scenarios on both engines, overlaid (tutorial Fig. 16)."""
+    from bipedsim import runner
+    from bipedsim.io import figures
+
+    _writable("--out", args.out)
+    curves, robots, rows, fell = [], [], [("walk", "steps, fell, mean period of the last ones")], False
+    for name in args.scenarios:
+        scenario = load_scenario(name, list(args.set))
+        for engine in ("hybrid", "mujoco") if args.engine == "both" else (args.engine,):
+            if engine == "hybrid":
+                built, model, walked, why = runner.hybrid_walk(scenario, args.steps)
+                states = figures.walk_states(model, walked[-args.tail:])[0]
+                periods = [s.duration for s in walked]
+            else:
+                with _bar(args, args.steps or scenario.steps, "step", f"walking {scenario.name}") as bar:
+                    report = runner.run(scenario, args.steps, record_every=_record_every(scenario),
+                                        progress=_steps_progress(bar))
+                built, result = report.setup, report.result
+                states = figures.run_states(built.simulation(disturbed=True), result)[0][-args.tail:]
+                periods, why = [r.period for r in result.steps], result.fall_reason if result.fell else None
+            label = f"{scenario.name} ({engine})"
+            curves.append((label, "-" if engine == "hybrid" else "--", states))
+            robots.append(built.robot)
+            fell = fell or why is not None
+            rows.append((label, f"{len(periods)} steps, " + (f"fell: {why}" if why else "walked") +
+                         (f", {np.mean(periods[-args.tail:]):.4f} s" if periods else "")))
+    figures.sagittal_portraits(curves, robots, Path(args.out),
+                               f"sagittal phase portraits, last {args.tail} steps: stance and swing legs from the vertical")
+    rows.append(("figure", args.out))
+    print(_table(rows))
+    return 1 if fell else 0
+
+
 def cmd_shs_table(args) -> int:
     """Example 26 (3D LIP with a force, x0 = 0.3, y0 = 0.4, omega^2 = 9): the limit cycle and eigenvalues
     of each case of the paper's Table 1, beside its Table 2."""
@@ -888,6 +922,19 @@ def build_parser() -> argparse.ArgumentParser:
     scenario_overrides(compare)
     quiet(compare)
     compare.set_defaults(func=cmd_compare)
+
+    phase = sub.add_parser("phase", help="sagittal phase portraits of scenarios on both engines, overlaid "
+                                         "(tutorial Fig. 16): each leg's angle from the vertical against its rate")
+    phase.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenarios to walk (e.g. a 2D one and its 3D "
+                                                                         "counterpart)")
+    phase.add_argument("--out", required=True, metavar="FILE.png", help="the figure")
+    phase.add_argument("--engine", choices=("both", "hybrid", "mujoco"), default="both",
+                       help="engines that walk each scenario (default: both)")
+    phase.add_argument("--steps", type=int, help=steps_help)
+    phase.add_argument("--tail", type=int, default=10, help="steps drawn at the end of each walk (default: 10)")
+    scenario_overrides(phase)
+    quiet(phase)
+    phase.set_defaults(func=cmd_phase)
 
     prints = sub.add_parser("footprint", help="hip and COM footprints of an SHS scenario beside its SHS ally "
                                               "(Razavi et al. 2017, Figs. 18-19)")

@@ -129,8 +129,8 @@ class SymmetryController(Controller):
         """The scuffing prevention's generalized force: mu_1 exp(-mu_2 p_z) up the ground normal at the
         swing toe, p_z its height above the plane of the stance contact `ground_frame`."""
         model, data = self.robot.model, self._data
+        pin.framesForwardKinematics(model, data, q)  # computeFrameJacobian places only the toe's own chain
         J = pin.computeFrameJacobian(model, data, q, self._scuff_frame, pin.LOCAL_WORLD_ALIGNED)[:3]
-        pin.updateFramePlacements(model, data)
         height = self._ground_normal @ (data.oMf[self._scuff_frame].translation - data.oMf[ground_frame].translation)
         exponent = -self.params["scuff_decay_per_m"] * height
         if exponent > _MAX_EXPONENT:

@@ -146,7 +146,8 @@ def test_the_old_slope_parameter_is_named(tmp_path):
     with pytest.raises(InputError) as error:
         load_scenario(path)
     assert str(error.value) == (f"{path}: key 'controller.params.slope_deg': unknown key; valid keys here: "
-                                "gait_slope_deg, ground_slope_deg, damped_joints, kp, kd")
+                                "gait_slope_deg, ground_slope_deg, damped_joints, kp, kd, shaping_domains, spring_joints, "
+                                "spring_k, spring_c, scuff_force_N, scuff_decay_per_m, scuff_point")
     path = scenario_file(tmp_path, SYMMETRY, "gait_slope_deg = 3.0, ", "")
     with pytest.raises(InputError, match=re.escape(f"{path}: key 'controller.params.gait_slope_deg': missing; "
                                                    "expected a finite number (slope of the passive gait")):
@@ -251,8 +252,8 @@ def test_joints_that_controller_parameters_name_are_checked_on_load(tmp_path, na
 
 
 @pytest.mark.parametrize("kind, params, message", [
-    ("symmetry", "{gait_slope_deg = 3.0}", "controller 'symmetry': robot 'compass' is not fully actuated in single "
-                                           "support (1 shaping actuators and 2 held velocity components for 4 degrees "
+    ("symmetry", "{gait_slope_deg = 3.0}", "controller 'symmetry': robot 'compass' is not fully actuated in domain "
+                                           "'single_support' (1 shaping actuators and 2 held velocity components for 4 degrees "
                                            "of freedom)"),
     ("routhian", '{gait_slope_deg = 3.0, roll_joint = "hip_roll", alpha = 20.0, epsilon = 5.0}',
      "controller 'routhian': robot 'compass' names no ankle_joints for its feet"),

@@ -13,11 +13,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 from bipedsim.engines.hybrid import HybridModel, HybridStep
 from bipedsim.engines.mujoco.loop import Simulation
 from bipedsim.engines.mujoco.records import RunResult
 from bipedsim.io.samples import hybrid_step_samples
+from bipedsim.model.domains import LEGS
 from bipedsim.model.robot import Robot
 
 
@@ -55,20 +57,36 @@ class Gait:
     fixed_point: np.ndarray | None = None
 
 
-def gait_of_run(sim: Simulation, result: RunResult, label: str) -> Gait:
-    """A recorded MuJoCo run (`run(..., record_every=n)`) as a Gait."""
+def run_states(sim: Simulation, result: RunResult) -> tuple[list[tuple[np.ndarray, np.ndarray]], dict]:
+    """Per step of a recorded MuJoCo run (`run(..., record_every=n)`), its relabeled Pinocchio states
+    (q, v) as two arrays (samples, nq) and (samples, nv); and the trajectory's arrays."""
     samples = result.trajectory.arrays()
     robot = sim.robot
-    sections = np.array([robot.section_coordinates(*sim.pin_state(qpos, qvel, stance))
-                         for qpos, qvel, stance in zip(samples["qpos"], samples["qvel"], samples["stance"])]) \
-        if len(samples["time"]) else np.zeros((0, len(robot.section_names)))
+    states = [sim.pin_state(qpos, qvel, stance) for qpos, qvel, stance in
+              zip(samples["qpos"], samples["qvel"], samples["stance"])]
+    q = np.array([x[0] for x in states]).reshape(-1, robot.nq)
+    v = np.array([x[1] for x in states]).reshape(-1, robot.nv)
     # A step's samples: up to its footstrike, with its stance leg (the tick of a footstrike already has
     # the new one; samples after the last footstrike belong to an unfinished step).
     step_of = np.searchsorted([r.time for r in result.steps], samples["time"])
     inside = [(step_of == i) & (samples["stance"] == r.stance) for i, r in enumerate(result.steps)]
+    return [(q[rows], v[rows]) for rows in inside], {**samples, "inside": inside}
+
+
+def walk_states(model: HybridModel, steps: list[HybridStep]) -> tuple[list[tuple[np.ndarray, np.ndarray]], list[dict]]:
+    """Per step of a hybrid-model walk, its relabeled states (q, v) resampled (`hybrid_step_samples`),
+    and those samples."""
+    samples = [hybrid_step_samples(model, s, k) for k, s in enumerate(steps)]
+    return [(x["q"], x["v"]) for x in samples], samples
+
+
+def gait_of_run(sim: Simulation, result: RunResult, label: str) -> Gait:
+    """A recorded MuJoCo run (`run(..., record_every=n)`) as a Gait."""
+    robot = sim.robot
+    states, samples = run_states(sim, result)
     actuators, limits = robot.torque_limits()
-    peaks = np.array([np.abs(samples["ctrl"][rows]).max(axis=0, initial=0.0) for rows in inside])
-    return Gait(label, robot.section_names, [sections[rows] for rows in inside],
+    peaks = np.array([np.abs(samples["ctrl"][rows]).max(axis=0, initial=0.0) for rows in samples["inside"]])
+    return Gait(label, robot.section_names, _section_paths(robot, states),
                 np.array([r.pre_impact for r in result.steps]), np.array([r.period for r in result.steps]),
                 np.array([r.min_normal_force for r in result.steps]), np.array([r.max_friction_ratio for r in result.steps]),
                 peaks.reshape(len(result.steps), robot.nu), sim.ground.friction, limits, actuators,
@@ -79,15 +97,61 @@ def gait_of_walk(model: HybridModel, steps: list[HybridStep], label: str,
                  fell: str | None = None) -> Gait:
     """A hybrid-model walk as a Gait (paths and torques at the integrator's accepted points)."""
     robot = model.robot
-    samples = [hybrid_step_samples(model, s, k) for k, s in enumerate(steps)]
+    states, samples = walk_states(model, steps)
     actuators, limits = robot.torque_limits()
-    return Gait(label, robot.section_names, [np.array([robot.section_coordinates(q, v) for q, v in zip(x["q"], x["v"])])
-                                             for x in samples],
+    return Gait(label, robot.section_names, _section_paths(robot, states),
                 np.array([robot.section_coordinates(s.q_minus, s.v_minus) for s in steps]),
                 np.array([s.duration for s in steps]), np.array([s.min_normal_force for s in steps]),
                 np.array([s.max_friction_ratio for s in steps]),
                 np.array([np.abs(x["ctrl"]).max(axis=0) for x in samples]).reshape(len(steps), robot.nu),
                 model.ground.friction, limits, actuators, fell)
+
+
+def _section_paths(robot: Robot, states: list[tuple[np.ndarray, np.ndarray]]) -> list[np.ndarray]:
+    n = len(robot.section_names)
+    return [np.array([robot.section_coordinates(q, v) for q, v in zip(qs, vs)]).reshape(-1, n) for qs, vs in states]
+
+
+def sagittal_leg_angles(robot: Robot, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(stance, swing, their rates): each leg's angle in the world's sagittal (x-z) plane, from the
+    downward vertical to the line from the hip to its foot (positive = foot ahead), rad and rad/s.
+    Robot-independent (any joints, 2D or 3D): the coordinates of the tutorial's Fig. 16."""
+    data = robot.model.createData()
+    pin.computeJointJacobians(robot.model, data, q)
+    pin.updateFramePlacements(robot.model, data)
+
+    def linear(frame: int) -> tuple[np.ndarray, np.ndarray]:
+        J = pin.getFrameJacobian(robot.model, data, frame, pin.LOCAL_WORLD_ALIGNED)[:3]
+        return data.oMf[frame].translation, J @ v
+
+    hip, hip_rate = linear(robot.hip_frame_id)
+    angles = []
+    for leg in LEGS:
+        foot, foot_rate = linear(robot.legs[leg].frame_id)
+        (x, _, z), (dx, _, dz) = foot - hip, foot_rate - hip_rate
+        angles.append((math.atan2(x, -z), (-z * dx + x * dz) / (x * x + z * z)))
+    return np.array([angles[0][0], angles[1][0], angles[0][1], angles[1][1]])
+
+
+def sagittal_portraits(curves: list[tuple[str, str, list[tuple[np.ndarray, np.ndarray]]]], robots: list[Robot],
+                       path: Path, title: str) -> Path:
+    """The stance and swing legs' sagittal angles against their rates (`sagittal_leg_angles`), one
+    colour per curve (label, matplotlib line style, per step its relabeled states), overlaid: the
+    tutorial's Fig. 16."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2), squeeze=False)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for (label, style, steps), robot, color in zip(curves, robots, colors * len(curves)):
+        for k, (qs, vs) in enumerate(steps):
+            a = np.array([sagittal_leg_angles(robot, q, v) for q, v in zip(qs, vs)]).reshape(-1, 4)
+            for i, ax in enumerate(axes[0]):
+                ax.plot(a[:, i], a[:, 2 + i], style, color=color, lw=1, alpha=0.8, label=label if k == 0 else None)
+    for ax, leg in zip(axes[0], ("stance", "swing")):
+        ax.set_xlabel(f"{leg} leg angle from the vertical, rad")
+        ax.set_ylabel(f"{leg} leg angular rate, rad/s")
+    axes[0][0].legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
 
 
 def _pyplot():

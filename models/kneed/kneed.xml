@@ -39,7 +39,7 @@
       <geom name="hip_mass" class="visual" type="sphere" size="0.04" rgba="0.2 0.4 0.8 1"/>
       <site name="hip_site" size="0.01"/>
 
-      <body name="thigh_left" pos="0 0.03 0">
+      <body name="thigh_left">
         <joint name="theta_left" type="hinge" axis="0 -1 0"/>
         <inertial pos="0 0 -0.325" mass="0.5" diaginertia="1e-9 1e-9 1e-9"/>
         <geom name="thigh_left_visual" class="visual" type="capsule" fromto="0 0 0  0 0 -0.5" size="0.012"/>
@@ -59,7 +59,7 @@
         </body>
       </body>
 
-      <body name="thigh_right" pos="0 -0.03 0">
+      <body name="thigh_right">
         <joint name="theta_right" type="hinge" axis="0 -1 0"/>
         <inertial pos="0 0 -0.325" mass="0.5" diaginertia="1e-9 1e-9 1e-9"/>
         <geom name="thigh_right_visual" class="visual" type="capsule" fromto="0 0 0  0 0 -0.5" size="0.012" rgba="0.55 0.55 0.6 1"/>
