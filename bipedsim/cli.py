@@ -202,6 +202,11 @@ def _peak_torques(summary: dict) -> str:
                      for name, peak in peaks.items())
 
 
+def _shares(shares: dict[str, float]) -> str:
+    """'knee_free 61.8 %, knee_locked 38.2 %': each domain's share of the step time."""
+    return ", ".join(f"{name} {100 * share:.1f} %" for name, share in shares.items())
+
+
 def cmd_run(args) -> int:
     from bipedsim import runner
 
@@ -236,6 +241,8 @@ def cmd_run(args) -> int:
                        f"scuffs" + (" (scuffing exemption: contact off until armed)" if summary["scuffing_exemption"] else "")),
         ("simulated / wall time", f"{_fmt(summary['sim_time_s'], 's')} / {_fmt(summary['wall_time_s'], 's', 3)}"),
     ]
+    if summary["domain_shares"] and len(summary["domain_shares"]) > 1:
+        rows.insert(5, ("domain shares", _shares(summary["domain_shares"])))
     for kind, values in summary["disturbances"].items():
         rows.append((kind, ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in values.items())))
     if summary["last_pre_impact"]:
@@ -367,6 +374,8 @@ def cmd_analyze(args) -> int:
     neutral = {e: results[e]["neutral_coordinates"] for e in engines if results[e]["neutral_coordinates"]}
     rows += [(f"neutral ({e})", f"{', '.join(names)}: eigenvalue 1 left out") for e, names in neutral.items()]
     rows.append(row("period (s)", [results[e]["period_s"] for e in engines], 5))
+    rows += [(f"domain shares ({e})", _shares(results[e]["domain_shares"])) for e in engines
+             if len(results[e]["domain_shares"] or ()) > 1]
     rows.append(("stable", "  ".join(f"{str(results[e]['stable']):>16s}" for e in engines)))
     if "hybrid" in results:
         violations = results["hybrid"]["violations"]

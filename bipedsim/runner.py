@@ -23,7 +23,7 @@ from bipedsim.batch import Batch
 from bipedsim.engines.hybrid import ANALYSIS_TOLERANCE, WALKING_TOLERANCE, HybridModel, HybridStep
 from bipedsim.engines.mujoco import RunResult, Simulation, StepRecord, StopRules
 from bipedsim.engines.mujoco.disturbances import Disturbances
-from bipedsim.engines.mujoco.records import Event
+from bipedsim.engines.mujoco.records import Event, domain_durations, domain_shares
 from bipedsim.errors import Fall, FixedPointError, InputError
 from bipedsim.io.gait_file import GaitFile, read_gait
 from bipedsim.model.robot import Robot, load_robot
@@ -130,6 +130,9 @@ class RunReport:
             "min_swing_clearance_m": _finite_or_none(min((r.swing_clearance for r in steps), default=math.nan)),
             "swing_scuffs": sum(r.swing_scuffs for r in steps),
             "last_pre_impact": dict(zip(names, map(float, steps[-1].pre_impact))) if steps else None,
+            "domain_shares": domain_shares([domain_durations(r.time - r.period, [e for e in self.result.events
+                                                                                  if e.step == r.index])
+                                            for r in tail]) if tail else None,
             "sim_time_s": self.result.sim_time,
             "wall_time_s": self.result.wall_time,
             "steps": [_step_dict(r, [e for e in self.result.events if e.step == r.index], names) for r in steps],
@@ -155,7 +158,8 @@ def _step_dict(r: StepRecord, events: list[Event], names: tuple[str, ...]) -> di
         "max_friction_ratio": r.max_friction_ratio, "peak_torque_Nm": float(r.peak_torques.max(initial=0.0)),
         "energy_J": r.energy, "double_support_s": _finite_or_none(r.double_support),
         "swing_clearance_m": _finite_or_none(r.swing_clearance), "swing_scuffs": r.swing_scuffs,
-        "heading_rad": r.heading, "events": [_event_dict(e, names) for e in events],
+        "heading_rad": r.heading, "domains_s": domain_durations(r.time - r.period, events),
+        "events": [_event_dict(e, names) for e in events],
     }
 
 
@@ -184,6 +188,7 @@ class Analysis:
     seeded_by: str
     margins: dict[str, float] | None = None
     violations: list[str] | None = None
+    domain_shares: dict[str, float] | None = None
 
     def summary(self) -> dict:
         """The JSON of `bipedsim analyze` (keys documented in README.md)."""
@@ -205,6 +210,7 @@ class Analysis:
             "section_domain": self.section,
             "jacobian_step": self.setup.scenario.jacobian_step[self.engine],
             "period_s": self.period,
+            "domain_shares": self.domain_shares,
         }
         if self.post_impact is not None:
             out["fixed_point_post_impact"] = dict(zip(names, map(float, self.post_impact)))
@@ -322,7 +328,8 @@ def analyze(scenario: Scenario, engine: str, progress: Callable[[], None] | None
         gait = model.gait_step(fp.x)
         return Analysis(engine, built, fp, model.post_impact(fp.x), period, model.section.name, seeded_by,
                         margins={k: float(m) for k, m in gait.margins.items()},
-                        violations=[str(v) for v in gait.violations])
+                        violations=[str(v) for v in gait.violations],
+                        domain_shares=domain_shares([{p.domain: p.t_end - p.t_start for p in gait.phases}]))
     sim = built.simulation()
     # No neutral coordinates here: MuJoCo's soft footstrike loads both feet for a moment, and on a slope
     # that turns a walker with a free heading (models/compass3d_divider/README.md).
@@ -330,7 +337,9 @@ def analyze(scenario: Scenario, engine: str, progress: Callable[[], None] | None
                           progress=tick)
     _, period, result = sim.section_to_section(fp.x)
     post_impact = result.steps[0].post_impact if sim.section.relabel else None
-    return Analysis(engine, built, fp, post_impact, period, sim.section.name, seeded_by)
+    # The run goes from the section's guard to the next (the footstrike's from an initial strike at t = 0).
+    shares = domain_shares([domain_durations(0.0, result.events)])
+    return Analysis(engine, built, fp, post_impact, period, sim.section.name, seeded_by, domain_shares=shares)
 
 
 CONTINUATION_KEYS = ("fixed_point", "eigenvalues", "eigenvalue_magnitudes", "max_abs_eigenvalue", "stable",

@@ -10,6 +10,7 @@ import pytest
 from bipedsim.analysis.poincare import find_fixed_point
 from bipedsim.engines.hybrid import HybridModel
 from bipedsim.engines.mujoco.loop import Simulation
+from bipedsim.engines.mujoco.records import domain_durations, domain_shares
 from bipedsim.model.robot import Robot
 from bipedsim.model.terrain import Ground
 from conftest import FIXTURES
@@ -116,3 +117,20 @@ def test_mujoco_latches_the_knees_at_the_knee_strike_and_walks_the_hybrid_gait(k
         elif event.guard_of == "knee_free":
             assert abs(event.state[knees[0]]) < 1e-2
     assert np.mean([s.period for s in run.steps[-10:]]) == pytest.approx(hybrid.duration, rel=0.03)  # 2.2 % shorter
+
+
+def test_each_domains_share_of_the_step_is_reported_on_both_engines(kneed, tmp_path):
+    """A run's steps record the time spent in each domain, from its guard events; an analysis gives
+    each domain's share of the period on its orbit. On the kneed walker the knee strike comes at 61.8 %
+    of the rigid step (0.3487 of 0.5643 s) and at 63.3 % of MuJoCo's, whose knee-locked phase is shorter."""
+    robot, model, fp = kneed
+    q, v, _ = model.reset(model.section, *robot.state_from_section(fp.x))
+    run = Simulation(robot, Ground(SLOPE, 1.0), model.controller, 0.0005).run(q, v, 12)
+    durations = [domain_durations(r.time - r.period, [e for e in run.events if e.step == r.index]) for r in run.steps]
+    for r, d in zip(run.steps, durations):
+        assert list(d) == ["knee_free", "knee_locked"] and sum(d.values()) == pytest.approx(r.period, abs=1e-12)
+    hybrid_step = model.step(q, v)
+    rigid = domain_shares([{p.domain: p.t_end - p.t_start for p in hybrid_step.phases}])
+    mujoco = domain_shares(durations[-5:])
+    assert rigid["knee_free"] == pytest.approx(0.618, abs=0.002)
+    assert mujoco["knee_free"] == pytest.approx(rigid["knee_free"], abs=0.02)  # 63.3 %: a shorter knee-locked phase

@@ -137,6 +137,27 @@ class Trajectory:
         return {k: np.array(v) for k, v in self.samples.items()}
 
 
+def domain_durations(start: float, events: list[Event]) -> dict[str, float]:
+    """How long a step spent in each domain, s: from `start` (the step's beginning) each of its guard
+    events in time order ends the domain it is the guard of (the footstrike the relabeling one's)."""
+    durations: dict[str, float] = {}
+    for e in sorted((e for e in events if e.guard_of), key=lambda e: e.time):
+        durations[e.guard_of] = durations.get(e.guard_of, 0.0) + e.time - start
+        start = e.time
+    return durations
+
+
+def domain_shares(durations: list[dict[str, float]]) -> dict[str, float]:
+    """Each domain's mean share of the step time over steps' `domain_durations` (or a hybrid step's
+    phases), as fractions that sum to 1."""
+    totals: dict[str, float] = {}
+    for step in durations:
+        period = sum(step.values())
+        for name, t in step.items():
+            totals[name] = totals.get(name, 0.0) + t / period / len(durations)
+    return totals
+
+
 @dataclass
 class RunResult:
     """The outcome of a MuJoCo run: its steps, every event, and how it ended (a fall: why, and the
