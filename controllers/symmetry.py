@@ -94,8 +94,11 @@ class SymmetryController(Controller):
         self.springs = DampedJoints(robot, self.params["spring_joints"], self.params["spring_k"],
                                     self.params["spring_c"], "controller.params.spring_joints")
         self._shaping = self._shaping_actuators(robot, self.params["shaping_domains"])
-        key = "controller.params.scuff_point"
-        self._scuff_frame = robot.contact_point("right", self.params["scuff_point"] or None, key).frame_id
+        point, points = self.params["scuff_point"], [c.name for c in robot.legs["right"].contacts]
+        if point and point not in points:
+            raise InputError(f"key 'controller.params.scuff_point': robot '{robot.name}' has no contact point "
+                             f"'{point}' on its legs; its contact points: {', '.join(points)}")
+        self._scuff_frame = robot.contact_point("right", point or None).frame_id
         slope = math.radians(self.params["ground_slope_deg"])
         self._ground_normal = np.array([math.sin(slope), 0.0, math.cos(slope)])
 

@@ -115,3 +115,9 @@ def test_the_scuffing_prevention_pushes_the_swing_toe_up_with_a_force_decaying_w
     J = pin.computeFrameJacobian(robot.model, data, q, toe, pin.LOCAL_WORLD_ALIGNED)
     expected = J[2] * 1.0 * math.exp(-100.0 * height)
     np.testing.assert_allclose(controller.scuff_force(q, heel), expected, rtol=1e-12, atol=1e-15)
+
+
+def test_an_unknown_scuff_point_is_named_with_the_contact_points(kneed):
+    with pytest.raises(InputError, match="key 'controller.params.scuff_point': robot 'kneed' has no contact point "
+                                         "'ankle' on its legs; its contact points: heel, toe"):
+        CONTROLLERS["symmetry"](kneed[0], {**SAGITTAL_CONTROL, "scuff_point": "ankle"})

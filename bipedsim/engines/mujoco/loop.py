@@ -195,12 +195,13 @@ class Simulation:
         self._warnings = self.data.warning.number  # a live view of MuJoCo's warning counters
         self._cos_max_tilt = math.cos(stop.max_torso_tilt)
         self._interrupted: Callable[[], str | None] = _not_interrupted
-        self._locks = self._lock_equalities()
+        self._locks, self._lock_ids = self._lock_equalities()
 
-    def _lock_equalities(self) -> dict[tuple[str, str], tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    def _lock_equalities(self) -> tuple[dict[tuple[str, str], tuple[np.ndarray, np.ndarray, np.ndarray]], np.ndarray]:
         """Per (domain, physical stance leg): the ids of the joint equalities (`scene.LOCK_EQUALITY`) that
         hold the joints the domain locks, those joints' qpos addresses, and where each is held: the
-        value of a joint guard on it (a knee latches straight, 0), else NaN (where it is as it locks)."""
+        value of a joint guard on it (a knee latches straight, 0), else NaN (where it is as it locks).
+        Then the ids of all of them ({} and none for a robot without locks)."""
         m, robot = self.model, self.robot
         latch = {d.guard.joint: d.guard.value for d in robot.domains.values() if d.guard.kind == "joint"}
         locks = {}
@@ -212,7 +213,8 @@ class Simulation:
                 eq = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"{LOCK_EQUALITY}_{j}") for j in physical]
                 adr = [m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)] for j in physical]
                 locks[domain.name, stance] = np.array(eq, dtype=int), np.array(adr, dtype=int), held_at
-        return locks if any(len(eq) for eq, _, _ in locks.values()) else {}
+        ids = np.unique(np.concatenate([eq for eq, _, _ in locks.values()])).astype(int)
+        return (locks if len(ids) else {}), ids
 
     def _hold_locks(self, domain: Domain, stance: str) -> None:
         """Switch on the equalities of the joints `domain` locks, each holding its joint at its latch
@@ -224,7 +226,7 @@ class Simulation:
         newly = d.eq_active[eq] == 0
         target = np.where(np.isnan(held_at), d.qpos[adr], held_at)
         m.eq_data[eq[newly], 0] = (target - m.qpos0[adr])[newly]  # MuJoCo holds q - qpos0 = data[0]
-        d.eq_active[:] = 0
+        d.eq_active[self._lock_ids] = 0  # the robot's own equalities, if any, keep their state
         d.eq_active[eq] = 1
 
     def _target_body(self, target: str, what: str) -> int:
