@@ -57,9 +57,10 @@ class Gait:
     fixed_point: np.ndarray | None = None
 
 
-def run_states(sim: Simulation, result: RunResult) -> tuple[list[tuple[np.ndarray, np.ndarray]], dict]:
+def run_states(sim: Simulation, result: RunResult) -> tuple[list[tuple[np.ndarray, np.ndarray]], dict, list[np.ndarray]]:
     """Per step of a recorded MuJoCo run (`run(..., record_every=n)`), its relabeled Pinocchio states
-    (q, v) as two arrays (samples, nq) and (samples, nv); and the trajectory's arrays."""
+    (q, v) as two arrays (samples, nq) and (samples, nv); the trajectory's arrays; and per step the
+    mask of its samples in them."""
     samples = result.trajectory.arrays()
     robot = sim.robot
     states = [sim.pin_state(qpos, qvel, stance) for qpos, qvel, stance in
@@ -70,7 +71,7 @@ def run_states(sim: Simulation, result: RunResult) -> tuple[list[tuple[np.ndarra
     # the new one; samples after the last footstrike belong to an unfinished step).
     step_of = np.searchsorted([r.time for r in result.steps], samples["time"])
     inside = [(step_of == i) & (samples["stance"] == r.stance) for i, r in enumerate(result.steps)]
-    return [(q[rows], v[rows]) for rows in inside], {**samples, "inside": inside}
+    return [(q[rows], v[rows]) for rows in inside], samples, inside
 
 
 def walk_states(model: HybridModel, steps: list[HybridStep]) -> tuple[list[tuple[np.ndarray, np.ndarray]], list[dict]]:
@@ -83,9 +84,9 @@ def walk_states(model: HybridModel, steps: list[HybridStep]) -> tuple[list[tuple
 def gait_of_run(sim: Simulation, result: RunResult, label: str) -> Gait:
     """A recorded MuJoCo run (`run(..., record_every=n)`) as a Gait."""
     robot = sim.robot
-    states, samples = run_states(sim, result)
+    states, samples, inside = run_states(sim, result)
     actuators, limits = robot.torque_limits()
-    peaks = np.array([np.abs(samples["ctrl"][rows]).max(axis=0, initial=0.0) for rows in samples["inside"]])
+    peaks = np.array([np.abs(samples["ctrl"][rows]).max(axis=0, initial=0.0) for rows in inside])
     return Gait(label, robot.section_names, _section_paths(robot, states),
                 np.array([r.pre_impact for r in result.steps]), np.array([r.period for r in result.steps]),
                 np.array([r.min_normal_force for r in result.steps]), np.array([r.max_friction_ratio for r in result.steps]),
@@ -112,11 +113,12 @@ def _section_paths(robot: Robot, states: list[tuple[np.ndarray, np.ndarray]]) ->
     return [np.array([robot.section_coordinates(q, v) for q, v in zip(qs, vs)]).reshape(-1, n) for qs, vs in states]
 
 
-def sagittal_leg_angles(robot: Robot, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+def sagittal_leg_angles(robot: Robot, q: np.ndarray, v: np.ndarray, data: pin.Data | None = None) -> np.ndarray:
     """(stance, swing, their rates): each leg's angle in the world's sagittal (x-z) plane, from the
     downward vertical to the line from the hip to its foot (positive = foot ahead), rad and rad/s.
-    Robot-independent (any joints, 2D or 3D): the coordinates of the tutorial's Fig. 16."""
-    data = robot.model.createData()
+    Robot-independent (any joints, 2D or 3D): the coordinates of the tutorial's Fig. 16. `data`: a
+    Pinocchio data of the robot to compute in (default: a new one)."""
+    data = data or robot.model.createData()
     pin.computeJointJacobians(robot.model, data, q)
     pin.updateFramePlacements(robot.model, data)
 
@@ -142,8 +144,9 @@ def sagittal_portraits(curves: list[tuple[str, str, list[tuple[np.ndarray, np.nd
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.2), squeeze=False)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for (label, style, steps), robot, color in zip(curves, robots, colors * len(curves)):
+        data = robot.model.createData()
         for k, (qs, vs) in enumerate(steps):
-            a = np.array([sagittal_leg_angles(robot, q, v) for q, v in zip(qs, vs)]).reshape(-1, 4)
+            a = np.array([sagittal_leg_angles(robot, q, v, data) for q, v in zip(qs, vs)]).reshape(-1, 4)
             for i, ax in enumerate(axes[0]):
                 ax.plot(a[:, i], a[:, 2 + i], style, color=color, lw=1, alpha=0.8, label=label if k == 0 else None)
     for ax, leg in zip(axes[0], ("stance", "swing")):
