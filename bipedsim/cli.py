@@ -745,7 +745,8 @@ def cmd_phase(args) -> int:
         for engine in ("hybrid", "mujoco") if args.engine == "both" else (args.engine,):
             if engine == "hybrid":
                 built, model, walked, why = runner.hybrid_walk(scenario, args.steps)
-                states = figures.walk_states(model, walked[-args.tail:])[0]
+                tail = walked[-args.tail:]
+                states = figures.walk_states(model, tail, first=len(walked) - len(tail))[0]
                 periods = [s.duration for s in walked]
             else:
                 with _bar(args, args.steps or scenario.steps, "step", f"walking {scenario.name}") as bar:

@@ -93,6 +93,8 @@ class RunReport:
         """The JSON summary of `bipedsim run` (keys documented in README.md)."""
         s, steps, names = self.setup.scenario, self.result.steps, self.setup.robot.section_names
         tail = steps[-s.window:]
+        events = [[e for e in self.result.events if e.step == r.index] for r in steps]
+        durations = [domain_durations(r.time - r.period, e) for r, e in zip(steps, events)]
         actuators, limits = self.setup.robot.torque_limits()
         peaks = np.max([r.peak_torques for r in steps], axis=0) if steps else None
 
@@ -130,12 +132,10 @@ class RunReport:
             "min_swing_clearance_m": _finite_or_none(min((r.swing_clearance for r in steps), default=math.nan)),
             "swing_scuffs": sum(r.swing_scuffs for r in steps),
             "last_pre_impact": dict(zip(names, map(float, steps[-1].pre_impact))) if steps else None,
-            "domain_shares": domain_shares([domain_durations(r.time - r.period, [e for e in self.result.events
-                                                                                  if e.step == r.index])
-                                            for r in tail]) if tail else None,
+            "domain_shares": domain_shares(durations[-len(tail):]) if tail else None,
             "sim_time_s": self.result.sim_time,
             "wall_time_s": self.result.wall_time,
-            "steps": [_step_dict(r, [e for e in self.result.events if e.step == r.index], names) for r in steps],
+            "steps": [_step_dict(r, e, d, names) for r, e, d in zip(steps, events, durations)],
         }
 
 
@@ -148,7 +148,7 @@ def _event_dict(e: Event, names: tuple[str, ...]) -> dict:
             "state": dict(zip(names, map(float, e.state)))}
 
 
-def _step_dict(r: StepRecord, events: list[Event], names: tuple[str, ...]) -> dict:
+def _step_dict(r: StepRecord, events: list[Event], domains: dict[str, float], names: tuple[str, ...]) -> dict:
     return {
         "index": r.index, "stance": r.stance, "time_s": r.time,
         "pre_impact": dict(zip(names, map(float, r.pre_impact))),
@@ -158,7 +158,7 @@ def _step_dict(r: StepRecord, events: list[Event], names: tuple[str, ...]) -> di
         "max_friction_ratio": r.max_friction_ratio, "peak_torque_Nm": float(r.peak_torques.max(initial=0.0)),
         "energy_J": r.energy, "double_support_s": _finite_or_none(r.double_support),
         "swing_clearance_m": _finite_or_none(r.swing_clearance), "swing_scuffs": r.swing_scuffs,
-        "heading_rad": r.heading, "domains_s": domain_durations(r.time - r.period, events),
+        "heading_rad": r.heading, "domains_s": domains,
         "events": [_event_dict(e, names) for e in events],
     }
 

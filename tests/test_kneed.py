@@ -13,6 +13,7 @@ from bipedsim.dynamics import Dynamics
 from bipedsim.engines.hybrid import WALKING_TOLERANCE, HybridModel
 from bipedsim.engines.mujoco.loop import Simulation
 from bipedsim.errors import InputError
+from bipedsim.model.constraints import JointLock
 from bipedsim.model.robot import Robot
 from bipedsim.model.terrain import Ground
 from controllers import CONTROLLERS
@@ -49,7 +50,7 @@ def test_the_shaped_domains_move_as_the_robot_under_rotated_gravity_with_springs
     shaped = controller.shaping_force(q) + controller.scuff_force(q, d.contacts[0].frame_id) + robot.B @ springs
     expected, _ = dynamics.constrained_acceleration(q, v, shaped, d.constraints)
     np.testing.assert_allclose(closed_loop, expected, atol=1e-9)
-    locked = [c.v_index for c in d.constraints if hasattr(c, "joint")]
+    locked = [c.v_index for c in d.constraints if isinstance(c, JointLock)]
     assert np.all(u[np.flatnonzero(np.any(robot.B[locked], axis=0))] == 0.0)
     assert np.abs(controller.scuff_force(q, d.contacts[0].frame_id)).max() > 0.0
 

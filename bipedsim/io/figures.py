@@ -74,10 +74,10 @@ def run_states(sim: Simulation, result: RunResult) -> tuple[list[tuple[np.ndarra
     return [(q[rows], v[rows]) for rows in inside], samples, inside
 
 
-def walk_states(model: HybridModel, steps: list[HybridStep]) -> tuple[list[tuple[np.ndarray, np.ndarray]], list[dict]]:
-    """Per step of a hybrid-model walk, its relabeled states (q, v) resampled (`hybrid_step_samples`),
-    and those samples."""
-    samples = [hybrid_step_samples(model, s, k) for k, s in enumerate(steps)]
+def walk_states(model: HybridModel, steps: list[HybridStep], first: int = 0) -> tuple[list[tuple[np.ndarray, np.ndarray]], list[dict]]:
+    """Per step of a hybrid-model walk (`steps`, the walk's from its step `first` on), its relabeled
+    states (q, v) resampled (`hybrid_step_samples`), and those samples."""
+    samples = [hybrid_step_samples(model, s, first + k) for k, s in enumerate(steps)]
     return [(x["q"], x["v"]) for x in samples], samples
 
 
